@@ -21,6 +21,7 @@ import scipy.sparse as sp
 
 from helix_cli.physics.params import RodParams
 from helix_cli.physics.rod import frames as fr
+from helix_cli.physics.rod import kernels
 from helix_cli.physics.rod.assembly import (StencilAssembler, bend_twist_stencils, node_dofs,
                                             stretch_stencils, theta_dofs)
 from helix_cli.physics.rod.bending import BendingEnergy
@@ -99,6 +100,7 @@ class DiscreteRod:
         self.bending = BendingEnergy(self)
         self.twisting = TwistingEnergy(self)
         self.assembler = StencilAssembler(self.ndof, [stretch_stencils(N), bend_twist_stencils(N)])
+        self._kernel = kernels.ElasticKernel(self) if kernels.AVAILABLE else None
 
     # --- DOF views ---------------------------------------------------------------------
     def positions(self, q: np.ndarray | None = None) -> np.ndarray:
@@ -112,7 +114,8 @@ class DiscreteRod:
     def kinematics(self, q: np.ndarray) -> fr.Kinematics:
         """Frames and strains at q, transporting the current reference frames (no mutation)."""
         f = self.frames
-        return fr.kinematics(q[self.node_dofs], q[self.theta_dofs], f.d1, f.tangent, f.ref_twist)
+        kin = kernels.kinematics if kernels.ENABLED else fr.kinematics
+        return kin(q[self.node_dofs], q[self.theta_dofs], f.d1, f.tangent, f.ref_twist)
 
     def adapt_frames(self, q: np.ndarray) -> fr.Kinematics:
         """Move the reference frames to q by time-parallel transport and return kinematics."""
@@ -134,13 +137,21 @@ class DiscreteRod:
     def energies(self):
         return (self.stretching, self.bending, self.twisting)
 
+    def _compiled(self) -> bool:
+        """True when the compiled kernels (kernels.py) evaluate the elastic terms."""
+        return kernels.ENABLED and self._kernel is not None
+
     def elastic_energy(self, q: np.ndarray) -> float:
         kin = self.kinematics(q)
+        if self._compiled():
+            return self._kernel(kin, hessian=False)[0]
         return sum(en.local(kin, hessian=False)[0] for en in self.energies)
 
     def elastic_gradient(self, q: np.ndarray, kin: fr.Kinematics | None = None) -> np.ndarray:
         """dE/dq (ndof,) of E_s + E_b + E_t; the elastic force is its negative (Eq. 6)."""
         kin = self.kinematics(q) if kin is None else kin
+        if self._compiled():
+            return self._kernel(kin, hessian=False)[1]
         _, gs, _ = self.stretching.local(kin, hessian=False)
         _, gb, _ = self.bending.local(kin, hessian=False)
         _, gt, _ = self.twisting.local(kin, hessian=False)
@@ -150,6 +161,8 @@ class DiscreteRod:
 
     def elastic_energy_gradient(self, kin: fr.Kinematics):
         """(energy [J], gradient (ndof,)) at the kinematics `kin`, without the Hessian."""
+        if self._compiled():
+            return self._kernel(kin, hessian=False)[:2]
         es, gs, _ = self.stretching.local(kin, hessian=False)
         eb, gb, _ = self.bending.local(kin, hessian=False)
         et, gt, _ = self.twisting.local(kin, hessian=False)
@@ -159,6 +172,8 @@ class DiscreteRod:
 
     def elastic_gradient_hessian_values(self, kin: fr.Kinematics):
         """(energy, gradient (ndof,), Hessian values on `assembler`'s pattern (nnz,))."""
+        if self._compiled():
+            return self._kernel(kin, hessian=True)
         es, gs, hs = self.stretching.local(kin)
         eb, gb, hb = self.bending.local(kin)
         et, gt, ht = self.twisting.local(kin)
