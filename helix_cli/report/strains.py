@@ -1,13 +1,21 @@
-"""Figs. S1 and S2: strains of the rotating rod (Sec. S2).
+"""Figs. S1 and S2: strains of the rotating rod (Sec. S2), before and after buckling.
 
-Fig. S1: the rod of Fig. 3 (the same run: omega_bar = 341, D_bar = 0.342 preferred) at
-t_bar = 0, 0.20, 0.39, 0.75 (a1-a4, nearest snapshots) and its strains along the
-normalized arc length s/L (b1-b4): axial strain |eps^j| per edge (at edge midpoints),
-maximum bending strain eps_b^i and maximum twisting strain eps_t^i per internal node, as the
-solver stored them in the snapshot (definitions in helix_cli/measurements.py). s is the
-arc length of the snapshot's centreline, L its total.
+Fig. S1: the rod of Fig. 3 (omega_bar = 341, D_bar = 0.342 preferred) at t_bar = 0, 0.20,
+0.39, 0.75 (a1-a4, nearest snapshots), plus the last snapshot when the run goes on beyond
+t_bar = 1 (the post-buckling state of Fig. S2), and its strains along the normalized arc
+length s/L (b1-b5): axial strain |eps^j| per edge (at edge midpoints), maximum bending
+strain eps_b^i and maximum twisting strain eps_t^i per internal node, as the solver stored
+them in the snapshot (definitions in helix_cli/measurements.py). s is the arc length of the
+snapshot's centreline, L its total. When the experiments hold runs at other omega_bar at the
+same wall distance (experiments/figS2.yaml: one below and one above helix's threshold), each
+gets its own pair of rows, the representative run first.
 Fig. S2: the means along s (the samples' stretch_strain, bend_strain, twist_strain) vs
-t_bar, with a wall (solid) and without (dashed) at the same omega_bar.
+t_bar, with a wall (solid) and without (dashed), one column per omega_bar, h_bar(t) below.
+Per run the summary (figS2-summary.csv) gives, for each strain, the pre-buckling peak (max
+over t_bar <= tau_bar, tau_bar = first h_bar <= threshold as in run_results; the whole run if
+it did not buckle), the overall maximum, the post-buckling plateau (mean and std over
+PLATEAU_WINDOW) and the end of the transient (the first t_bar >= tau_bar after which the
+strain stays within SETTLE_BAND of the plateau mean up to the window's end).
 Strains are plotted in percent.
 """
 
@@ -16,15 +24,22 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from sqlalchemy import select
 
 from helix_cli.report.common import ReportResult, dbar_label, new_figure, save_figure, write_csv
 from helix_cli.report.data import ReportData, fmt_dbar
-from helix_cli.report.flow import (FIG3_OMEGA_BAR, FIG3_T_BARS, choose_snapshots,
+from helix_cli.report.flow import (FIG3_D_BAR, FIG3_OMEGA_BAR, FIG3_T_BARS, choose_snapshots,
                                    pick_representative_run)
+from helix_cli.store.models import Run
 
 STRAINS = (("stretch_strain", r"stretching $|\varepsilon|$", "tab:green"),
            ("bend_strain", r"bending $\varepsilon_b$", "tab:blue"),
            ("twist_strain", r"twisting $\varepsilon_t$", "tab:red"))
+# Sec. S2: the transients end by t_bar ~ 1 (wall) and ~ 1.25 (no wall); the plateau
+# ("eventually reach ~2 %") is averaged after both, to the end of a t_bar = 1.5 run.
+PLATEAU_WINDOW = (1.25, 1.5)
+SETTLE_BAND = 0.10             # relative distance to the plateau mean that ends the transient
+S1_LATE_T_BAR = 1.0            # S1 adds the run's last snapshot when it lies beyond this
 
 
 def arc_length_coords(positions: np.ndarray, n_values: int) -> np.ndarray:
@@ -44,6 +59,63 @@ def arc_length_coords(positions: np.ndarray, n_values: int) -> np.ndarray:
     raise ValueError(f"a strain array of length {n_values} does not fit {n} nodes")
 
 
+def buckling_time_bar(t_bar: np.ndarray, h_bar: np.ndarray, threshold: float = 0.9
+                      ) -> float | None:
+    """First t_bar with h_bar <= threshold (the run_results definition), None if never."""
+    hit = np.flatnonzero(np.asarray(h_bar) <= threshold)
+    return float(np.asarray(t_bar)[hit[0]]) if hit.size else None
+
+
+def strain_episodes(t_bar: np.ndarray, v: np.ndarray, tau_bar: float | None,
+                    window=PLATEAU_WINDOW, band: float = SETTLE_BAND) -> dict:
+    """Pre-buckling peak, overall maximum, plateau and end of transient of one mean-strain
+    series v (M,) at times t_bar (M,) (dimensionless, v as a fraction).
+
+    peak: max of v over t_bar <= tau_bar (the whole series when tau_bar is None) and its
+    t_bar; max: max over the series; plateau_mean/std: over window[0] <= t_bar <= window[1]
+    (None unless the series reaches window[1] within one sample); settle_t_bar: the first
+    t_bar >= (tau_bar or 0) from which |v - plateau_mean| <= band * plateau_mean holds for
+    every later sample up to window[1]."""
+    t = np.asarray(t_bar, dtype=float)
+    v = np.asarray(v, dtype=float)
+    ok = np.isfinite(v)
+    t, v = t[ok], v[ok]
+    out = {"peak": None, "peak_t_bar": None, "max": None, "max_t_bar": None,
+           "plateau_mean": None, "plateau_std": None, "settle_t_bar": None}
+    if not v.size:
+        return out
+    pre = t <= tau_bar if tau_bar is not None else np.ones_like(t, dtype=bool)
+    if pre.any():
+        i = int(np.argmax(np.where(pre, v, -np.inf)))
+        out["peak"], out["peak_t_bar"] = float(v[i]), float(t[i])
+    i = int(np.argmax(v))
+    out["max"], out["max_t_bar"] = float(v[i]), float(t[i])
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    win = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    if t[-1] < window[1] - 1.5 * dt or not win.any():
+        return out
+    m = float(v[win].mean())
+    out["plateau_mean"], out["plateau_std"] = m, float(v[win].std())
+    upto = t <= window[1] + 1e-9
+    far = upto & (np.abs(v - m) > band * m)
+    start = 0.0 if tau_bar is None else tau_bar
+    last_far = t[far].max() if far.any() else -np.inf
+    later = t[upto & (t >= start) & (t > last_far)]
+    out["settle_t_bar"] = float(later[0]) if later.size else None
+    return out
+
+
+def _stopped(data: ReportData, run_ids: list[int]) -> dict[int, str | None]:
+    """runs.stopped ('duration', 'wall_contact', 'h_bar_threshold', ...) of these runs."""
+    with data.engine.connect() as c:
+        return {r[0]: r[1] for r in c.execute(select(Run.id, Run.stopped)
+                                              .where(Run.id.in_(run_ids)))}
+
+
+def _same(a: float | None, b: float | None) -> bool:
+    return abs((a or 0.0) - (b or 0.0)) <= 1e-6 * max(1.0, abs(b or 0.0))
+
+
 def figure_S1(data: ReportData, experiments: list[str], out_dir: Path,
               partial: bool = False, t_bars=FIG3_T_BARS) -> ReportResult:
     res = ReportResult("S1")
@@ -51,49 +123,70 @@ def figure_S1(data: ReportData, experiments: list[str], out_dir: Path,
     run = pick_representative_run(data, runs, res)
     if run is None:
         return res
-    snaps = choose_snapshots(data, run, t_bars, res)
+    # the other omega_bar at the representative run's wall distance, by omega_bar
+    others = sorted((r for r in runs if r.completed and r.id != run.id
+                     and r.wall_distance_ratio is not None
+                     and run.wall_distance_ratio is not None
+                     and _same(r.wall_distance_ratio, run.wall_distance_ratio)
+                     and not _same(r.omega_bar, run.omega_bar)
+                     and data.snapshot_times(r.id)), key=lambda r: r.omega_bar or 0.0)
+    chosen = [run] + others
     l = run.scales.axial_length
-    rows = []
-    for k, s in enumerate(snaps, start=1):
-        summ = {"panel": k, "run_id": run.id, "t_bar": s["t_bar"]}
-        for name, _, _ in STRAINS:
-            a = s.get(name)
-            if a is None:
-                res.missing.append(f"{run.label()}: snapshot at t_bar = {s['t_bar']:.3g} has "
-                                   f"no {name}")
-                continue
-            a = np.abs(np.asarray(a, dtype=float))
-            sb = arc_length_coords(s["positions"], a.size)
-            for i, (si, v) in enumerate(zip(sb, a)):
-                rows.append({"panel": f"b{k}", "run_id": run.id, "t_bar": s["t_bar"],
-                             "strain": name, "index": i, "s_over_L": float(si),
-                             "strain_value": float(v)})
-            summ[f"max {name} %"] = float(100 * a.max())
-            summ[f"mean {name} %"] = float(100 * a.mean())
-        res.summary.append(summ)
+    rows, panels = [], []
+    for rr in chosen:
+        times = data.snapshot_times(rr.id)
+        tb_run = list(t_bars)
+        if times and times[-1][2] > S1_LATE_T_BAR:
+            tb_run.append(times[-1][2])
+        snaps = choose_snapshots(data, rr, tb_run, res)
+        panels.append((rr, snaps))
+        for k, s in enumerate(snaps, start=1):
+            summ = {"run_id": rr.id, "omega_bar": rr.omega_bar,
+                    "D_bar": fmt_dbar(rr.wall_distance_ratio), "panel": k, "t_bar": s["t_bar"]}
+            for name, _, _ in STRAINS:
+                a = s.get(name)
+                if a is None:
+                    res.missing.append(f"{rr.label()}: snapshot at t_bar = {s['t_bar']:.3g} "
+                                       f"has no {name}")
+                    continue
+                a = np.abs(np.asarray(a, dtype=float))
+                sb = arc_length_coords(s["positions"], a.size)
+                for i, (si, v) in enumerate(zip(sb, a)):
+                    rows.append({"panel": f"b{k}", "run_id": rr.id, "omega_bar": rr.omega_bar,
+                                 "t_bar": s["t_bar"], "strain": name, "index": i,
+                                 "s_over_L": float(si), "strain_value": float(v)})
+                summ[f"max {name} %"] = float(100 * a.max())
+                summ[f"mean {name} %"] = float(100 * a.mean())
+            res.summary.append(summ)
     res.table = rows
     if not rows or (res.missing and not partial):
         return res
-    fig = new_figure(14.0, 7.0)
-    gs = fig.add_gridspec(2, len(snaps))
-    for k, s in enumerate(snaps):
-        x = np.asarray(s["positions"]) / l
-        ax = fig.add_subplot(gs[0, k], projection="3d")
-        ax.plot(x[:, 0], x[:, 1], x[:, 2], "-", color="tab:red", lw=2)
-        ax.plot([x[0, 0]], [x[0, 1]], [x[0, 2]], "k^", ms=6)
-        ax.set(xlabel=r"$\bar x$", ylabel=r"$\bar y$", zlabel=r"$\bar z$",
-               title=f"(a{k + 1}) $\\bar t = {s['t_bar']:.2f}$")
-        ax2 = fig.add_subplot(gs[1, k])
-        for name, lab, color in STRAINS:
-            pts = [r for r in rows if r["panel"] == f"b{k + 1}" and r["strain"] == name]
-            if pts:
-                ax2.plot([p["s_over_L"] for p in pts], [100 * p["strain_value"] for p in pts],
-                         "-", color=color, label=lab)
-        ax2.set(xlabel=r"$s/L$", ylabel="strain [%]", xlim=(0, 1),
-                title=f"(b{k + 1}) $\\bar t = {s['t_bar']:.2f}$")
-        ax2.legend(fontsize=7)
-    fig.suptitle(f"run {run.id}: $\\bar\\omega = {run.omega_bar:.4g}$, "
-                 f"{dbar_label(run.wall_distance_ratio)}"
+    ncol = max(len(s) for _, s in panels)
+    fig = new_figure(3.2 * ncol, 6.0 * len(panels))
+    gs = fig.add_gridspec(2 * len(panels), ncol)
+    for p, (rr, snaps) in enumerate(panels):
+        for k, s in enumerate(snaps):
+            x = np.asarray(s["positions"]) / l
+            ax = fig.add_subplot(gs[2 * p, k], projection="3d")
+            ax.plot(x[:, 0], x[:, 1], x[:, 2], "-", color="tab:red", lw=2)
+            ax.plot([x[0, 0]], [x[0, 1]], [x[0, 2]], "k^", ms=6)
+            ax.set(xlabel=r"$\bar x$", ylabel=r"$\bar y$", zlabel=r"$\bar z$",
+                   title=f"(a{k + 1}) $\\bar\\omega = {rr.omega_bar:.4g}$, "
+                         f"$\\bar t = {s['t_bar']:.2f}$")
+            ax2 = fig.add_subplot(gs[2 * p + 1, k])
+            for name, lab, color in STRAINS:
+                pts = [r for r in rows if r["run_id"] == rr.id and r["panel"] == f"b{k + 1}"
+                       and r["strain"] == name]
+                if pts:
+                    ax2.plot([q["s_over_L"] for q in pts],
+                             [100 * q["strain_value"] for q in pts], "-", color=color,
+                             label=lab)
+            ax2.set(xlabel=r"$s/L$", ylabel="strain [%]", xlim=(0, 1),
+                    title=f"(b{k + 1}) run {rr.id}, $\\bar t = {s['t_bar']:.2f}$")
+            ax2.legend(fontsize=7)
+    fig.suptitle(f"run {run.id}" + "".join(f", {r.id}" for r in others) + ": "
+                 + ", ".join(f"$\\bar\\omega = {r.omega_bar:.4g}$" for r in chosen) + "; "
+                 + f"{dbar_label(run.wall_distance_ratio)}"
                  + ("  INCOMPLETE (see the report)" if res.missing else ""))
     res.paths = save_figure(fig, out_dir, "figS1")
     res.paths.append(write_csv(rows, out_dir / "figS1.csv"))
@@ -101,60 +194,112 @@ def figure_S1(data: ReportData, experiments: list[str], out_dir: Path,
 
 
 def figure_S2(data: ReportData, experiments: list[str], out_dir: Path,
-              partial: bool = False, omega_bar: float = FIG3_OMEGA_BAR) -> ReportResult:
+              partial: bool = False, omega_bar: float = FIG3_OMEGA_BAR,
+              window=PLATEAU_WINDOW) -> ReportResult:
+    """One column per omega_bar of the completed constant runs (the one nearest omega_bar
+    first), each with the wall run nearest D_bar = 0.342 and the no-wall run."""
     res = ReportResult("S2")
     runs = [r for r in data.runs(experiments) if r.completed and r.protocol != "ramp"]
     if not runs:
         res.missing.append(f"no completed runs in {experiments or 'the database'}")
         res.missing += data.missing_runs(experiments)
         return res
-    best = min(runs, key=lambda r: abs((r.omega_bar or 0.0) - omega_bar))
-    w0 = best.omega_bar
-    same_w = [r for r in runs if abs((r.omega_bar or 0.0) - w0) <= 1e-6 * max(1.0, abs(w0))]
-    wall = [r for r in same_w if r.wall_distance_ratio is not None]
-    nowall = [r for r in same_w if r.wall_distance_ratio is None]
-    if not wall:
-        res.missing.append(f"no completed run with a wall at omega_bar = {w0:.4g}")
-    if not nowall:
-        res.missing.append(f"no completed run without a wall at omega_bar = {w0:.4g} "
-                           "(the dashed lines of Fig. S2)")
-    if not (wall and nowall):
+    omegas = []
+    for r in sorted(runs, key=lambda r: (abs((r.omega_bar or 0.0) - omega_bar),
+                                         r.omega_bar or 0.0)):
+        if not any(_same(r.omega_bar, w) for w in omegas):
+            omegas.append(r.omega_bar or 0.0)
+    omegas = [omegas[0]] + sorted(omegas[1:])
+    groups = []
+    for w0 in omegas:
+        same_w = [r for r in runs if _same(r.omega_bar, w0)]
+        wall = [r for r in same_w if r.wall_distance_ratio is not None]
+        nowall = [r for r in same_w if r.wall_distance_ratio is None]
+        if not wall:
+            res.missing.append(f"no completed run with a wall at omega_bar = {w0:.4g}")
+        if not nowall:
+            res.missing.append(f"no completed run without a wall at omega_bar = {w0:.4g} "
+                               "(the dashed lines of Fig. S2)")
+        chosen = ([min(wall, key=lambda r: abs(r.wall_distance_ratio - FIG3_D_BAR))]
+                  if wall else []) + nowall[:1]
+        groups.append((w0, chosen))
+    if res.missing:
         res.missing += data.missing_runs(experiments)
-    chosen = ([min(wall, key=lambda r: abs(r.wall_distance_ratio - 0.342))] if wall else []) \
-        + nowall[:1]
+    stopped = _stopped(data, [r.id for _, ch in groups for r in ch])
     rows = []
-    for r in chosen:
-        s = data.samples(r.id)
-        summ = {"run_id": r.id, "D_bar": fmt_dbar(r.wall_distance_ratio), "omega_bar": w0,
-                "t_bar_end": float(s["t_bar"][-1]) if s["t_bar"].size else None}
-        for name, _, _ in STRAINS:
-            v = s[name]
-            for tb, x in zip(s["t_bar"], v):
-                rows.append({"run_id": r.id, "D_bar": fmt_dbar(r.wall_distance_ratio),
-                             "strain": name, "t_bar": float(tb), "mean_strain": float(x)})
-            ok = np.isfinite(v)
-            if not ok.any():
-                res.missing.append(f"{r.label()}: no {name} samples")
-                continue
-            summ[f"max mean {name} %"] = float(100 * np.nanmax(v))
-            summ[f"final {name} %"] = float(100 * v[ok][-1])
-        res.summary.append(summ)
+    for w0, chosen in groups:
+        for r in chosen:
+            s = data.samples(r.id)
+            thr = float((r.params.get("output") or {}).get("buckling_threshold", 0.9))
+            res_r = data.result_of(r) or {}
+            tau_bar = res_r.get("tau_bar") if res_r.get("buckled") else None
+            if tau_bar is None:
+                tau_bar = buckling_time_bar(s["t_bar"], s["h_bar"], thr)
+            summ = {"run_id": r.id, "D_bar": fmt_dbar(r.wall_distance_ratio),
+                    "omega_bar": r.omega_bar, "stopped": stopped.get(r.id),
+                    "t_bar_end": float(s["t_bar"][-1]) if s["t_bar"].size else None,
+                    "tau_bar": tau_bar,
+                    "h_bar_plateau": None}
+            win = (s["t_bar"] >= window[0] - 1e-9) & (s["t_bar"] <= window[1] + 1e-9)
+            if win.any() and s["t_bar"][-1] >= window[1] - 0.01:
+                summ["h_bar_plateau"] = float(np.nanmean(s["h_bar"][win]))
+            for name, _, _ in STRAINS:
+                v = s[name]
+                for tb, x, hb in zip(s["t_bar"], v, s["h_bar"]):
+                    rows.append({"run_id": r.id, "omega_bar": r.omega_bar,
+                                 "D_bar": fmt_dbar(r.wall_distance_ratio), "strain": name,
+                                 "t_bar": float(tb), "mean_strain": float(x),
+                                 "h_bar": float(hb),
+                                 "after_buckling": bool(tau_bar is not None and tb > tau_bar)})
+                if not np.isfinite(v).any():
+                    res.missing.append(f"{r.label()}: no {name} samples")
+                    continue
+                ep = strain_episodes(s["t_bar"], v, tau_bar, window)
+                pct = lambda x: None if x is None else 100 * x  # noqa: E731
+                summ[f"{name} peak %"] = pct(ep["peak"])
+                summ[f"{name} peak t_bar"] = ep["peak_t_bar"]
+                summ[f"{name} max %"] = pct(ep["max"])
+                summ[f"{name} max t_bar"] = ep["max_t_bar"]
+                summ[f"{name} plateau %"] = pct(ep["plateau_mean"])
+                summ[f"{name} plateau std %"] = pct(ep["plateau_std"])
+                summ[f"{name} settle t_bar"] = ep["settle_t_bar"]
+                summ[f"final {name} %"] = float(100 * v[np.isfinite(v)][-1])
+            res.summary.append(summ)
     res.table = rows
     if not rows or (res.missing and not partial):
         return res
-    fig = new_figure(7.5, 4.8)
-    ax = fig.subplots()
-    for r in chosen:
-        ls = "-" if r.wall_distance_ratio is not None else "--"
-        for name, lab, color in STRAINS:
-            pts = [p for p in rows if p["run_id"] == r.id and p["strain"] == name]
-            ax.plot([p["t_bar"] for p in pts], [100 * p["mean_strain"] for p in pts], ls,
-                    color=color, label=f"{lab}, {dbar_label(r.wall_distance_ratio)}")
-    ax.set(xlabel=r"$\bar t = t EI/(\mu l^4)$", ylabel="mean strain [%]",
-           title=rf"Mean strains along $s$, $\bar\omega = {w0:.4g}$")
-    ax.legend(fontsize=7)
-    if res.missing:
-        fig.suptitle("INCOMPLETE: runs missing (see the report)", color="red")
+    n = len(groups)
+    fig = new_figure(max(7.5, 5.0 * n), 6.4)
+    gs = fig.add_gridspec(2, n, height_ratios=(3, 1))
+    ax0 = None
+    for k, (w0, chosen) in enumerate(groups):
+        ax = fig.add_subplot(gs[0, k], sharey=ax0)
+        axh = fig.add_subplot(gs[1, k], sharex=ax)
+        ax0 = ax0 or ax
+        for r in chosen:
+            ls = "-" if r.wall_distance_ratio is not None else "--"
+            for name, lab, color in STRAINS:
+                pts = [p for p in rows if p["run_id"] == r.id and p["strain"] == name]
+                ax.plot([p["t_bar"] for p in pts], [100 * p["mean_strain"] for p in pts], ls,
+                        color=color, label=f"{lab}, {dbar_label(r.wall_distance_ratio)}")
+            pts = [p for p in rows if p["run_id"] == r.id and p["strain"] == STRAINS[0][0]]
+            axh.plot([p["t_bar"] for p in pts], [p["h_bar"] for p in pts], ls, color="k",
+                     label=dbar_label(r.wall_distance_ratio))
+            tau = next((sm["tau_bar"] for sm in res.summary if sm["run_id"] == r.id), None)
+            if tau is not None:
+                for a in (ax, axh):
+                    a.axvline(tau, ls=ls, color="0.5", lw=0.8)
+        for a in (ax, axh):
+            a.axvspan(*window, color="0.92", zorder=0)
+        ax.set(ylabel="mean strain [%]",
+               title=rf"$\bar\omega = {w0:.4g}$ (grey lines: $\bar h \leq 0.9$)")
+        axh.set(xlabel=r"$\bar t = t EI/(\mu l^4)$", ylabel=r"$\bar h$")
+        ax.legend(fontsize=6)
+        axh.legend(fontsize=6)
+    fig.suptitle("Mean strains along $s$ (shaded: plateau window)"
+                 + ("  INCOMPLETE: runs missing (see the report)" if res.missing else ""),
+                 color="red" if res.missing else "k")
     res.paths = save_figure(fig, out_dir, "figS2")
     res.paths.append(write_csv(rows, out_dir / "figS2.csv"))
+    res.paths.append(write_csv(res.summary, out_dir / "figS2-summary.csv"))
     return res
