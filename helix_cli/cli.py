@@ -158,14 +158,19 @@ def run(experiment: Path = typer.Argument(..., help="Experiment file (YAML)."),
     def log(msg: str) -> None:
         (progress_ctx.console if progress_ctx else err).print(msg, markup=False)
 
-    def on_plan(planned):
+    def on_plan(planned, round: int = 0):
         todo = sum(p.todo for p in planned)
         skipped = len(planned) - todo
-        log(f"experiment '{exp.name}': {len(planned)} runs, {todo} to do, {skipped} skipped")
+        what = f"adaptive round {round}: {len(planned)} new runs" if round else \
+            f"{len(planned)} runs"
+        log(f"experiment '{exp.name}': {what}, {todo} to do, {skipped} skipped")
         for p in planned:
             if p.action.startswith("skip") and p.action != "skip-completed":
                 log(f"  skip [{p.plan.label()}]: {p.note}")
-        if progress_ctx:
+        state["total"] = state.get("total", 0) + todo
+        if progress_ctx and "task" in state:
+            progress_ctx.update(state["task"], total=state["total"])
+        elif progress_ctx:
             state["task"] = progress_ctx.add_task(exp.name, total=todo)
 
     def progress(outcome):

@@ -38,7 +38,9 @@ from typing import Any, Callable
 from helix_cli import __version__, simulation
 from helix_cli.analysis.run_summary import summarize
 from helix_cli.config.resolve import ResolvedExperiment
-from helix_cli.protocols.build import RunPlan, build_experiment
+from helix_cli.analysis.adaptive import AdaptiveSettings, next_omegas
+from helix_cli.protocols.build import (OmegaPlan, RunPlan, build_experiment, build_point,
+                                       initial_omegas)
 from helix_cli.scales import Scales
 from helix_cli.store.models import Run, utcnow
 from helix_cli.store.repository import Repository, sample_row, snapshot_row
@@ -90,6 +92,7 @@ class RunReport:
     outcomes: list[RunOutcome] = field(default_factory=list)
     interrupted_by_user: bool = False
     stale_marked: list[int] = field(default_factory=list)
+    adaptive_notes: dict[int, str] = field(default_factory=dict)   # point index -> last note
 
     def count(self, status: str) -> int:
         return sum(o.status == status for o in self.outcomes)
@@ -159,13 +162,20 @@ def mark_stale(repo: Repository) -> list[int]:
 
 # --------------------------------------------------------------------------- planning
 def plan_runs(repo: Repository, experiment_id: int | None, plans: list[RunPlan],
-              opts: RunOptions) -> list[PlannedRun]:
+              opts: RunOptions, fresh: frozenset[str] | set[str] = frozenset()
+              ) -> list[PlannedRun]:
+    """fresh: run_keys this invocation already ran (an adaptive round repeats the earlier
+    rounds' plans): they are never rerun, whatever --force or --retry-failed say."""
     current = repo.current_runs(experiment_id) if experiment_id is not None else {}
     out = []
     for plan in plans:
         old = current.get(plan.run_key)
         if old is None:
             out.append(PlannedRun(plan, "run"))
+        elif plan.run_key in fresh:
+            out.append(PlannedRun(plan, "skip-completed" if old.status == "completed"
+                                  else "skip-failed", f"run {old.id} {old.status} in this "
+                                  "invocation", old))
         elif old.status == "running":
             out.append(PlannedRun(plan, "skip-running", f"run {old.id} is running in pid "
                                   f"{old.pid} on {old.host}", old))
@@ -563,24 +573,35 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
         exp.filename, __version__, git_commit())
     if action == "updated":
         log(f"experiment '{exp.name}': stored config updated (existing runs keep their params)")
-    planned = plan_runs(repo, exp_id, plans, opts)
-    _materialize(repo, exp_id, planned, opts, log)
-    report = RunReport(exp_id, planned, stale_marked=stale)
-    todo = [p for p in planned if p.todo]
-    if on_plan:
-        on_plan(planned)
+    report = RunReport(exp_id, [], stale_marked=stale)
     coord = _Coordinator(repo, opts, log, progress, on_data)
     coord.repo_experiment_id = exp_id
-    for p in planned:
-        if p.run_id is not None:
-            coord.labels[p.run_id] = p.plan.label()
-            coord.params[p.run_id] = p.plan.params
+    adaptive = AdaptiveRounds(exp)
+    fresh: set[str] = set()
+    reported: set[str] = set()
     try:
-        if todo:
-            if opts.workers <= 1 and not opts.dask_scheduler:
-                _run_serial(coord, todo)
-            else:
-                _run_pool(coord, todo)
+        while True:
+            planned = plan_runs(repo, exp_id, plans, opts, fresh)
+            _materialize(repo, exp_id, planned, opts, log)
+            new = [p for p in planned if p.plan.run_key not in reported]
+            reported.update(p.plan.run_key for p in new)
+            report.planned.extend(new)
+            if on_plan:
+                on_plan(new) if adaptive.round == 0 else on_plan(new, round=adaptive.round)
+            for p in new:
+                if p.run_id is not None:
+                    coord.labels[p.run_id] = p.plan.label()
+                    coord.params[p.run_id] = p.plan.params
+            todo = [p for p in new if p.todo]
+            if todo:
+                if opts.workers <= 1 and not opts.dask_scheduler:
+                    _run_serial(coord, todo)
+                else:
+                    _run_pool(coord, todo)
+            fresh.update(p.plan.run_key for p in todo)
+            if not adaptive.advance(repo, exp_id, log):
+                break
+            plans = build_experiment(exp, adaptive.omega_plan)
     except KeyboardInterrupt:
         coord.interrupt_all("interrupted by the user (Ctrl-C)")
         report.interrupted_by_user = True
@@ -588,4 +609,73 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
         coord.interrupt_all("the coordinating helix process stopped with an error")
         raise
     report.outcomes = coord.outcomes
+    report.adaptive_notes = adaptive.notes
     return report
+
+
+# ------------------------------------------------------------------- adaptive omega
+class AdaptiveRounds:
+    """The omega sets of the adaptive buckling_time points of an experiment, one round at a
+    time (helix_cli.analysis.adaptive decides from the point's completed runs in the
+    database, so a rerun after an interruption makes the same choices and resumes)."""
+
+    def __init__(self, exp: ResolvedExperiment):
+        self.exp = exp
+        self.round = 0
+        self.omega_plan: OmegaPlan = {}
+        self.notes: dict[int, str] = {}
+        self.points = [pt for pt in exp.points
+                       if pt.params["protocol"]["kind"] == "buckling_time"
+                       and pt.params["protocol"].get("adaptive")]
+        self.open = {pt.index for pt in self.points}
+
+    def advance(self, repo: Repository, exp_id: int, log) -> bool:
+        """Decide the next round; True when some point has new omega values."""
+        if not self.open:
+            return False
+        self.round += 1
+        current = repo.current_runs(exp_id)
+        changed = False
+        for pt in self.points:
+            if pt.index not in self.open:
+                continue
+            proto = pt.params["protocol"]
+            ad = proto["adaptive"]
+            chosen = self.omega_plan.get(pt.index) or [(w, 0) for w in initial_omegas(proto)]
+            plans = build_point(pt, chosen)
+            rows = [current.get(p.run_key) for p in plans]
+            if any(r is None or r.status in ("pending", "running", "interrupted")
+                   for r in rows):
+                self.open.discard(pt.index)
+                self.notes[pt.index] = "not all runs of the last round finished: stopped"
+                log(f"adaptive [{plans[0].label().rsplit(', omega_bar', 1)[0]}]: "
+                    f"{self.notes[pt.index]}")
+                continue
+            done = [(p, r) for p, r in zip(plans, rows) if r.status == "completed"]
+            results = repo.results_for([r.id for _, r in done])
+            omega, buckled, tau = [], [], []
+            for p, r in done:
+                res = results.get(r.id)
+                if res is None:
+                    continue
+                omega.append(p.spec.omega.omega_start)
+                buckled.append(bool(res.buckled))
+                tau.append(res.tau)
+            settings = AdaptiveSettings(target_ci=ad["target_ci"], per_round=ad["per_round"],
+                                        max_rounds=ad["max_rounds"], below=tuple(ad["below"]))
+            dec = next_omegas(omega, buckled, tau, proto["duration"],
+                              (ad["omega_min"], ad["omega_max"]), settings, self.round)
+            where = ", ".join(f"{k}={v!r}" for k, v in pt.coords.items()) or "(single point)"
+            sc = pt.scales
+            msg = f"adaptive round {self.round} [{where}]: {dec.note}"
+            if dec.omega_b is not None:
+                msg += f" (omega_bar_b ~ {sc.omega_bar(dec.omega_b):.5g})"
+            if dec.new:
+                msg += "; omega_bar += " + ", ".join(f"{sc.omega_bar(w):.5g}" for w in dec.new)
+                self.omega_plan[pt.index] = chosen + [(w, self.round) for w in dec.new]
+                changed = True
+            if dec.done or not dec.new:
+                self.open.discard(pt.index)
+            self.notes[pt.index] = dec.note
+            log(msg)
+        return changed

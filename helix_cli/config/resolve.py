@@ -126,6 +126,8 @@ def _allowed_keys(loc: tuple, data: dict) -> str:
         model = _PROTOCOL_MODELS.get(kind)
     if section == "protocol" and len(loc) == 3 and loc[1] in ("omega_range", "omega_bar_range"):
         model = S.OmegaRange
+    if section == "protocol" and len(loc) == 3 and loc[1] == "adaptive":
+        model = S.AdaptiveConfig
     if model is None:
         return "known keys only"
     return "keys " + ", ".join(model.model_fields)
@@ -316,8 +318,8 @@ def _resolve_protocol(ctx: _Ctx, pc, scales: Scales) -> dict | None:
             if val.count > 1 and val.max == val.min:
                 ctx.error(("protocol", key, "count"), val.count, "1 when min == max", "")
                 return None
-            # Evenly spaced; helix_cli.protocols.build.choose_omegas may refine this
-            # around a first estimate of omega_b (issue 5).
+            # Round 0 of the adaptive choice (helix_cli.analysis.adaptive), or the whole set
+            # with `adaptive: {enabled: false}`.
             values = [float(x) for x in np.linspace(val.min, val.max, val.count)]
             selection = {"range": {"min": val.min, "max": val.max, "count": val.count}}
         else:
@@ -330,10 +332,24 @@ def _resolve_protocol(ctx: _Ctx, pc, scales: Scales) -> dict | None:
         omegas = [scales.omega(x) for x in values] if normalized else values
         if T is None:
             return None
+        ad = pc.adaptive
+        enabled = key.endswith("range") if ad is None else ad.enabled
+        adaptive = None
+        if enabled:
+            ad = ad or S.AdaptiveConfig()
+            if key.endswith("range"):
+                span = (val.min, val.max)
+                span = tuple(scales.omega(x) for x in span) if normalized else span
+            else:  # a list: search up to twice its span around it
+                span = (0.5 * min(omegas), 2.0 * max(omegas))
+            adaptive = {"target_ci": ad.target_ci, "per_round": ad.per_round,
+                        "max_rounds": ad.max_rounds, "below": list(ad.below),
+                        "omega_min": span[0], "omega_max": span[1]}
         return {"kind": "buckling_time", "selection_form": key, "selection": selection,
                 "omegas": omegas, "omega_bars": [wb(w) for w in omegas],
                 "threshold": pc.threshold, "duration": T, "duration_bar": tb(T),
-                "omega_max": max(omegas)}
+                "omega_max": max(omegas) if adaptive is None else adaptive["omega_max"],
+                "adaptive": adaptive}
     return None
 
 

@@ -122,8 +122,24 @@ class OmegaRange(_Strict):
     count: int = Field(ge=1)
 
 
+class AdaptiveConfig(_Strict):
+    """Automatic omega choice around the first estimate of omega_b (helix_cli.analysis.adaptive).
+
+    After the runs of the list/range (round 0), each round fits Eq. S6 and adds runs near the
+    threshold until the 95 % half-width of omega_b is <= target_ci x omega_b, plus steady runs
+    at omega_b (1 - b) for F_M. Never part of a run's identity (run_key)."""
+
+    enabled: bool = Field(True, description="false: run only the given list/range")
+    target_ci: float = Field(0.005, gt=0, lt=1, description="95 % half-width / omega_b")
+    per_round: int = Field(4, ge=1, le=64, description="omega values added per round")
+    max_rounds: int = Field(4, ge=0, le=50, description="refinement rounds after round 0")
+    below: list[Annotated[float, Field(gt=0, lt=1)]] = Field(
+        [0.02, 0.05], description="F_M runs at omega_b (1 - b) for each b")
+
+
 class BucklingTimeProtocol(_Strict):
-    """One constant-omega run per omega, each stopped at h_bar <= threshold (Sec. S4)."""
+    """One constant-omega run per omega, each stopped at h_bar <= threshold (Sec. S4).
+    With a range (or an `adaptive` block) the omega set is refined automatically."""
 
     kind: Literal["buckling_time"]
     omegas: list[NonNegFloat] | None = Field(None, description="explicit list [rad/s]")
@@ -133,6 +149,8 @@ class BucklingTimeProtocol(_Strict):
     threshold: float = Field(0.9, gt=0, lt=1, description="stop when h_bar <= threshold")
     duration: PositiveFloat | None = Field(None, description="longest run [s]")
     duration_bar: PositiveFloat | None = None
+    adaptive: AdaptiveConfig | None = Field(
+        None, description="automatic refinement; default: on for a range, off for a list")
 
 
 Protocol = Annotated[

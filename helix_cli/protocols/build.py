@@ -4,15 +4,14 @@ Protocol kinds (`protocol.kind`):
 - constant: one run at fixed omega for `duration`.
 - ramp: one run, omega(t) = omega_start + rate t capped at omega_end (Sec. S4).
 - buckling_time: one constant-omega run per omega, each stopped as soon as
-  h_bar <= threshold (default 0.9, Sec. S4); the omega set comes from `choose_omegas`.
+  h_bar <= threshold (default 0.9, Sec. S4); the omega set is the file's list/range (round 0)
+  plus, when adaptive, the rounds the runner adds (helix_cli.analysis.adaptive).
 """
 
 from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
-from typing import Callable
-
 from helix_cli.config.resolve import ResolvedExperiment, ResolvedPoint
 from helix_cli.config.run_key import run_key
 from helix_cli.physics.params import NumericsParams, WallParams
@@ -40,14 +39,14 @@ class RunPlan:
         return ", ".join(parts) or "(single point)"
 
 
-# Hook for issue 5: choose the omega values of a buckling_time point. The default returns
-# the explicit list, or the evenly spaced values of a {min, max, count} range. A later
-# implementation may place them around a first estimate of omega_b (`estimate`, rad/s).
-def choose_omegas(protocol: dict, estimate: float | None = None) -> list[float]:
+def initial_omegas(protocol: dict) -> list[float]:
+    """Round 0 of a buckling_time point [rad/s]: the file's list or evenly spaced range."""
     return list(protocol["omegas"])
 
 
-OmegaChooser = Callable[[dict, "float | None"], list]
+# point index -> the omega values [rad/s] of that point with the round that chose each one
+# (0 = the file's list/range); given by the runner's adaptive loop (helix_cli.runner).
+OmegaPlan = dict[int, list[tuple[float, int]]]
 
 
 def numerics_params(num: dict) -> NumericsParams:
@@ -84,7 +83,8 @@ def key_physics(params: dict, schedule: OmegaSchedule, duration: float,
     }
 
 
-def _runs_of_point(point: ResolvedPoint, chooser: OmegaChooser) -> list[tuple[dict, OmegaSchedule, float | None]]:
+def _runs_of_point(point: ResolvedPoint, omegas: list[tuple[float, int]] | None
+                   ) -> list[tuple[dict, OmegaSchedule, float | None]]:
     proto = point.params["protocol"]
     sc = point.scales
     if proto["kind"] == "constant":
@@ -93,22 +93,27 @@ def _runs_of_point(point: ResolvedPoint, chooser: OmegaChooser) -> list[tuple[di
         return [(proto, OmegaSchedule(omega_start=proto["omega_start"], rate=proto["rate"],
                                       omega_end=proto["omega_end"]), None)]
     out = []
-    for w in chooser(proto, None):
+    if omegas is None:
+        omegas = [(w, 0) for w in initial_omegas(proto)]
+    for w, rnd in omegas:
         p = {"kind": "buckling_time", "omega": w, "omega_bar": sc.omega_bar(w),
              "threshold": proto["threshold"], "duration": proto["duration"],
              "duration_bar": proto["duration_bar"], "selection": proto["selection"],
-             "selection_form": proto["selection_form"]}
+             "selection_form": proto["selection_form"], "round": rnd,
+             "adaptive": proto.get("adaptive")}
         out.append((p, OmegaSchedule(omega_start=w), proto["threshold"]))
     return out
 
 
-def build_point(point: ResolvedPoint, chooser: OmegaChooser = choose_omegas) -> list[RunPlan]:
-    """The runs of one resolved sweep point."""
+def build_point(point: ResolvedPoint, omegas: list[tuple[float, int]] | None = None
+                ) -> list[RunPlan]:
+    """The runs of one resolved sweep point; `omegas` [(omega [rad/s], round)] replaces the
+    file's set of a buckling_time point (default: round 0 only)."""
     plans = []
     base = point.params
     num = numerics_params(base["numerics"])
     out = base["output"]
-    for sub, (proto, schedule, stop) in enumerate(_runs_of_point(point, chooser)):
+    for sub, (proto, schedule, stop) in enumerate(_runs_of_point(point, omegas)):
         duration = proto["duration"]
         physics = key_physics(base, schedule, duration, stop)
         key = run_key(physics)
@@ -136,12 +141,14 @@ def build_point(point: ResolvedPoint, chooser: OmegaChooser = choose_omegas) -> 
     return plans
 
 
-def build_experiment(exp: ResolvedExperiment,
-                     chooser: OmegaChooser = choose_omegas) -> list[RunPlan]:
-    """All runs of an experiment, in sweep order; duplicates (same run_key) dropped."""
+def build_experiment(exp: ResolvedExperiment, omega_plan: OmegaPlan | None = None
+                     ) -> list[RunPlan]:
+    """All runs of an experiment, in sweep order; duplicates (same run_key) dropped.
+    omega_plan: per point index, the omega set of an adaptive buckling_time point."""
     seen, plans = set(), []
+    omega_plan = omega_plan or {}
     for point in exp.points:
-        for plan in build_point(point, chooser):
+        for plan in build_point(point, omega_plan.get(point.index)):
             if plan.run_key not in seen:
                 seen.add(plan.run_key)
                 plans.append(plan)
