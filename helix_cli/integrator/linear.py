@@ -26,7 +26,9 @@ import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from helix_cli.integrator import banded
 from helix_cli.physics.forces import LowRankJacobian
+from helix_cli.physics.rod import kernels
 
 WOODBURY_RTOL = 1e-9      # backward error of a Woodbury solve, |b - J x| / (|b| + |K||x|), inf-norms
 
@@ -108,12 +110,18 @@ class FreeDofSystem:
         return ab
 
     def _band_factor(self, ab: np.ndarray):
-        """Factor the banded K: Cholesky if positive definite, else LU; returns solve(B)."""
+        """Factor the banded K: Cholesky if positive definite, else LU; returns solve(B).
+
+        The solve takes `many=True` for a B of many columns: with the compiled kernels and
+        Cholesky it then runs banded.pb_solve (all columns per row sweep, leading zeros of the
+        columns skipped: ~5x faster than dpbtrs column by column for the k = 3N* columns)."""
         kl, ku, nf = self.lower, self.upper, self.nf
         if kl == ku:                                    # symmetric pattern (always, for H_el)
             c, info = la.lapack.dpbtrf(ab[:ku + 1], lower=0)
             if info == 0:
-                def chol_solve(b):
+                def chol_solve(b, many=False):
+                    if many and kernels.ENABLED:
+                        return banded.pb_solve(c, b, sparse=True)
                     x, _ = la.lapack.dpbtrs(c, b, lower=0)
                     return x
                 return chol_solve
@@ -123,7 +131,7 @@ class FreeDofSystem:
         if info != 0:
             return None
 
-        def lu_solve(b):
+        def lu_solve(b, many=False):
             x, _ = la.lapack.dgbtrs(lu, kl, ku, b, piv)
             return x
         return lu_solve
@@ -135,8 +143,8 @@ class FreeDofSystem:
         left = np.hstack([j.left[pm] for j in low]) if len(low) > 1 else low[0].left[pm]
         right = (np.vstack([j.right[:, pm] for j in low]) if len(low) > 1
                  else low[0].right[:, pm])                 # on the free coordinates (k, npf)
-        core = la.block_diag(*[np.eye(j.left.shape[1]) if j.core is None else j.core
-                               for j in low])
+        cores = [np.eye(j.left.shape[1]) if j.core is None else j.core for j in low]
+        core = cores[0] if len(cores) == 1 else la.block_diag(*cores)
         ab = self._band(hv, diag)
         k_solve = self._band_factor(ab)
         fallback = {}
@@ -150,11 +158,24 @@ class FreeDofSystem:
             return dense()
         u = np.zeros((self.nf, left.shape[1]))
         u[pidx] = -left
-        w = k_solve(u)                                      # K^-1 U (nf, k)
+        w = k_solve(u, many=True)                           # K^-1 U (nf, k)
         cap = right @ w[pidx]
         cap += core                                         # core + right K^-1 U
         cap_lu = la.lu_factor(cap, overwrite_a=True, check_finite=False)
-        core_lu = la.lu_factor(core, check_finite=False)
+        core_solve = {}
+
+        def core_inv(v):
+            """core^{-1} v, factored on first use (Cholesky when core is symmetric to round-off
+            and positive definite, e.g. the Gram matrix of the normal equations; else LU)."""
+            if "f" not in core_solve:
+                sym = np.max(np.abs(core - core.T)) <= 1e-13 * np.max(np.abs(core))
+                cf, info = la.lapack.dpotrf(core, lower=0) if sym else (None, 1)
+                if info == 0:
+                    core_solve["f"] = lambda r: la.lapack.dpotrs(cf, r, lower=0)[0]
+                else:
+                    lu = la.lu_factor(core, check_finite=False)
+                    core_solve["f"] = lambda r: la.lu_solve(lu, r, check_finite=False)
+            return core_solve["f"](v)
         rows, cols, kd = self._rf, self._cf, diag[self.free]
 
         def apply_j(x):
@@ -164,7 +185,7 @@ class FreeDofSystem:
             y = np.bincount(rows, weights=kx, minlength=self.nf)
             y += kd * x
             mag += np.abs(kd * x)
-            y[pidx] += u[pidx] @ la.lu_solve(core_lu, right @ x[pidx], check_finite=False)
+            y[pidx] += u[pidx] @ core_inv(right @ x[pidx])
             return y, np.max(mag, initial=0.0)
 
         def apply_inv(b):
