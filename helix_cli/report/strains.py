@@ -15,7 +15,8 @@ Per run the summary (figS2-summary.csv) gives, for each strain, the pre-buckling
 over t_bar <= tau_bar, tau_bar = first h_bar <= threshold as in run_results; the whole run if
 it did not buckle), the overall maximum, the post-buckling plateau (mean and std over
 PLATEAU_WINDOW) and the end of the transient (the first t_bar >= tau_bar after which the
-strain stays within SETTLE_BAND of the plateau mean up to the window's end).
+strain stays within SETTLE_BAND of the plateau mean up to the window's end); the same for
+h_bar (h_bar_plateau, h_bar settle t_bar).
 Strains are plotted in percent.
 """
 
@@ -28,7 +29,7 @@ from sqlalchemy import select
 
 from helix_cli.report.common import ReportResult, dbar_label, new_figure, save_figure, write_csv
 from helix_cli.report.data import ReportData, fmt_dbar
-from helix_cli.report.flow import (FIG3_D_BAR, FIG3_OMEGA_BAR, FIG3_T_BARS, choose_snapshots,
+from helix_cli.report.flow import (FIG3_D_BAR, FIG3_OMEGA_BAR, FIG3_SNAPSHOT_TOL, FIG3_T_BARS,
                                    pick_representative_run)
 from helix_cli.store.models import Run
 
@@ -112,6 +113,17 @@ def _stopped(data: ReportData, run_ids: list[int]) -> dict[int, str | None]:
                                               .where(Run.id.in_(run_ids)))}
 
 
+def nearest_snapshots(data: ReportData, run, t_bars, res: ReportResult) -> list[dict]:
+    """The snapshot nearest each t_bar (strains need no fluid force, so t_bar = 0 is the
+    stored initial state); a miss beyond FIG3_SNAPSHOT_TOL is reported as missing."""
+    snaps = data.nearest_snapshots(run.id, t_bars)
+    for tb, s in zip(t_bars, snaps):
+        if abs(s["t_bar"] - tb) > FIG3_SNAPSHOT_TOL:
+            res.missing.append(f"{run.label()}: no snapshot near t_bar = {tb:g} (nearest "
+                               f"{s['t_bar']:.3g})")
+    return snaps
+
+
 def _same(a: float | None, b: float | None) -> bool:
     return abs((a or 0.0) - (b or 0.0)) <= 1e-6 * max(1.0, abs(b or 0.0))
 
@@ -138,7 +150,7 @@ def figure_S1(data: ReportData, experiments: list[str], out_dir: Path,
         tb_run = list(t_bars)
         if times and times[-1][2] > S1_LATE_T_BAR:
             tb_run.append(times[-1][2])
-        snaps = choose_snapshots(data, rr, tb_run, res)
+        snaps = nearest_snapshots(data, rr, tb_run, res)
         panels.append((rr, snaps))
         for k, s in enumerate(snaps, start=1):
             summ = {"run_id": rr.id, "omega_bar": rr.omega_bar,
@@ -238,11 +250,10 @@ def figure_S2(data: ReportData, experiments: list[str], out_dir: Path,
             summ = {"run_id": r.id, "D_bar": fmt_dbar(r.wall_distance_ratio),
                     "omega_bar": r.omega_bar, "stopped": stopped.get(r.id),
                     "t_bar_end": float(s["t_bar"][-1]) if s["t_bar"].size else None,
-                    "tau_bar": tau_bar,
-                    "h_bar_plateau": None}
-            win = (s["t_bar"] >= window[0] - 1e-9) & (s["t_bar"] <= window[1] + 1e-9)
-            if win.any() and s["t_bar"][-1] >= window[1] - 0.01:
-                summ["h_bar_plateau"] = float(np.nanmean(s["h_bar"][win]))
+                    "tau_bar": tau_bar}
+            eh = strain_episodes(s["t_bar"], s["h_bar"], tau_bar, window)
+            summ["h_bar_plateau"] = eh["plateau_mean"]
+            summ["h_bar settle t_bar"] = eh["settle_t_bar"]
             for name, _, _ in STRAINS:
                 v = s[name]
                 for tb, x, hb in zip(s["t_bar"], v, s["h_bar"]):
