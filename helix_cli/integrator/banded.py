@@ -19,7 +19,7 @@ import numpy as np
 from helix_cli.physics.rod.kernels import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pb_solve_rows(c, b, start):
     """Solve (U^T U) X = B in place, B (n, k) C-ordered; start[r] <= the first row where
     column r of B is nonzero. The forward sweep at row j updates the column prefix
@@ -49,7 +49,7 @@ def _pb_solve_rows(c, b, start):
             b[i, r] *= d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pb_solve_dense(c, b):
     """Solve (U^T U) X = B in place, B (n, k) C-ordered, all columns dense."""
     ku = c.shape[0] - 1
@@ -72,7 +72,7 @@ def _pb_solve_dense(c, b):
             b[i, r] *= d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _first_nonzero_rows(b, start):
     n, k = b.shape
     for r in range(k):

@@ -38,6 +38,8 @@ import threading
 import numpy as np
 
 from helix_cli.physics.fluid.wall import PlaneWall, _check_heights
+from helix_cli.physics.rod import kernels
+from helix_cli.physics.rod.kernels import njit
 
 LOCAL_TERMS = ("consistent", "paper")
 
@@ -130,6 +132,83 @@ def _workspace(n: int) -> _Workspace:
     return ws
 
 
+@njit(cache=True, error_model="numpy")
+def _pair(xt, q, p, s, with_wall, zero_self_image):
+    """Components (00, 01, 02, 11, 12, 22) of A's block (q, p) without the local term: the
+    same formulas and roundings as the NumPy code of `geometry_matrix` (the reference)."""
+    r0 = xt[0, q] - xt[0, p]
+    r1 = xt[1, q] - xt[1, p]
+    r2 = xt[2, q] - xt[2, p]
+    d2 = r0 * r0 + r1 * r1 + r2 * r2                      # 0 on the diagonal
+    same = p == q
+    inv = (0.0 if same else 1.0) / np.sqrt(d2 + (1.0 if same else 0.0))
+    u0, u1, u2 = r0 * inv, r1 * inv, r2 * inv
+    inv_s = inv * s
+    us0, us1, us2 = u0 * inv_s, u1 * inv_s, u2 * inv_s
+    if not with_wall:                                     # Oseen, Eq. 12
+        return (u0 * us0 + inv_s, u0 * us1, u0 * us2, u1 * us1 + inv_s, u1 * us2,
+                u2 * us2 + inv_s)
+    h = xt[2, p]                                          # Blake image, Eq. 18 (wall.py)
+    rz = r2 + 2.0 * h
+    big = rz * rz + d2 - r2 * r2
+    rinv = 1.0 / np.sqrt(big)
+    rh0, rh1, rh2 = r0 * rinv, r1 * rinv, rz * rinv
+    hr = h * rinv
+    c = hr * rinv * (2.0 * s)
+    beta = (hr * hr - hr * rh2) * rinv * (2.0 * s)
+    rinv *= s
+    if zero_self_image:
+        rinv = 0.0
+        c = 0.0
+        beta = 0.0
+    bp = beta * -3.0 - rinv
+    bm = beta * 3.0 - rinv
+    rb0, rb1, rb2 = rh0 * bp, rh1 * bp, rh2 * bm
+    dg0 = inv_s - rinv
+    dg2 = dg0 - beta
+    dg0 += beta
+    return (u0 * us0 + rh0 * rb0 + dg0, u0 * us1 + rh0 * rb1, u0 * us2 + rh0 * rb2 + c * rh0,
+            u1 * us1 + rh1 * rb1 + dg0, u1 * us2 + rh1 * rb2 + c * rh1,
+            u2 * us2 + rh2 * rb2 + dg2)
+
+
+@njit(cache=True, error_model="numpy")
+def _pair_blocks(xt, s, with_wall, self_image, a4):
+    """Off-local part of A (Oseen, Eq. 12, plus Blake's image, Eq. 18, in the wall frame
+    z = 0) into a4 (N, 3, N, 3): one row q of pairs at a time into a contiguous buffer (the
+    inner loop vectorizes), then A[q, i, p, j] (i <= j) and, for i < j, the transposed
+    component A[p, j, q, i] = A[q, i, p, j] (A is symmetric)."""
+    n = xt.shape[1]
+    buf = np.empty((6, n))
+    for q in range(n):
+        if with_wall:
+            for p in range(n):
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, True, False)
+                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+            if not self_image:                            # Eq. 18 as printed
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, q, s, True, True)
+                buf[0, q], buf[1, q], buf[2, q] = b0, b1, b2
+                buf[3, q], buf[4, q], buf[5, q] = b3, b4, b5
+        else:
+            for p in range(n):
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, False, False)
+                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+        for p in range(n):
+            a4[q, 0, p, 0] = buf[0, p]
+            a4[q, 0, p, 1] = buf[1, p]
+            a4[q, 0, p, 2] = buf[2, p]
+            a4[q, 1, p, 1] = buf[3, p]
+            a4[q, 1, p, 2] = buf[4, p]
+            a4[q, 2, p, 2] = buf[5, p]
+    for q in range(n):
+        for p in range(n):
+            a4[p, 1, q, 0] = a4[q, 0, p, 1]
+            a4[p, 2, q, 0] = a4[q, 0, p, 2]
+            a4[p, 2, q, 1] = a4[q, 1, p, 2]
+
+
 def geometry_matrix(x: np.ndarray, mu: float, r0: float, wall: PlaneWall | None = None,
                     self_image: bool = True, local_term: str = "consistent") -> np.ndarray:
     """Geometry matrix A (3N, 3N) [m/(N s)] of Eq. 12 (no wall) or Eq. 18 (wall).
@@ -140,6 +219,7 @@ def geometry_matrix(x: np.ndarray, mu: float, r0: float, wall: PlaneWall | None 
     (Oseen and Blake tensors are reciprocal) component (j, i) is the transpose of (i, j).
     Everything is computed in the wall frame, then rotated once if the wall is not z = 0.
     Temporaries live in a per-thread workspace (`_Workspace`); the result is a new array.
+    With the compiled kernels (helix_cli.physics.rod.kernels) the pair loop is `_pair_blocks`.
     """
     x = np.asarray(x, dtype=float)
     n = len(x)
@@ -147,6 +227,12 @@ def geometry_matrix(x: np.ndarray, mu: float, r0: float, wall: PlaneWall | None 
     s = 1.0 / (8.0 * math.pi * mu)
     xi = x if wall is None else wall.to_wall_frame(x)
     xt = np.ascontiguousarray(xi.T)
+    if kernels.ENABLED:
+        if wall is not None:
+            _check_heights(xt[2])
+        a4 = np.empty((n, 3, n, 3))
+        _pair_blocks(xt, s, wall is not None, bool(self_image), a4)
+        return _finish(a4, xi, mu, r0, wall, local_term)
     ws = _workspace(n)
     r, u, u_s, rh, rh_b = ws.vec
     d2, inv, inv_s, blk, tmp, rz, rinv, hr, c, beta, b_plus, b_minus = ws.sca
@@ -220,6 +306,13 @@ def geometry_matrix(x: np.ndarray, mu: float, r0: float, wall: PlaneWall | None 
                 a4[:, i, :, j] = blk
                 if i != j:
                     a4[:, j, :, i] = blk.T
+    return _finish(a4, xi, mu, r0, wall, local_term)
+
+
+def _finish(a4, xi, mu, r0, wall, local_term):
+    """Add the local term (diagonal blocks) and rotate to the world frame; (3N, 3N)."""
+    n = xi.shape[0]
+    idx = np.arange(n)
     a4[idx, :, idx, :] += local_blocks(xi, mu, r0, local_term)
     if wall is not None and not wall.is_canonical:
         q = wall.rotation

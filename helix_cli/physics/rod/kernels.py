@@ -9,7 +9,7 @@ round-off (tests/test_kernels.py: ~1e-15 relative).
 
 Switch: environment variable HELIX_KERNELS = 'numba' | 'numpy', read at import; default
 'numba' when Numba is importable, else 'numpy'. `ENABLED` says which is in use;
-`use(name)` changes it at run time (tests, benchmarks). `@njit(cache=True)`: the machine code
+`use(name)` changes it at run time (tests, benchmarks). `@njit(cache=True, error_model="numpy")`: the machine code
 is cached in __pycache__ after the first compilation (docs/performance.md: compile cost).
 
 Shapes: N nodes, N-1 edges, N-2 internal nodes, as in frames.py.
@@ -71,7 +71,7 @@ _MAP_SGN = np.array([[-1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0], [1.0, 0.0],
 
 # --- kinematics -------------------------------------------------------------------------------
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _kinematics(x, theta, d1_src, t_src, rt_src, e, length, t, d1, d2, m1, m2, kb, kappa,
                 rt, twist):
     """frames.kinematics into preallocated outputs (module doc of frames.py)."""
@@ -176,7 +176,7 @@ def kinematics(x: np.ndarray, theta: np.ndarray, d1_source: np.ndarray,
 
 # --- elastic energy, gradient, Hessian --------------------------------------------------------
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _elastic(length, t, t_src, m1, m2, kb, kappa, twist, length_rest, kappa_rest, twist_rest,
              EA, stiff_b, stiff_t, band_pos, with_hessian, g, hv):
     """E_s + E_b + E_t (Eqs. 5a-c); gradient into g (ndof,, zeroed here) including the
