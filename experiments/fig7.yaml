@@ -24,7 +24,7 @@ fluid: {viscosity: 2.7, density: 1240, gravity: 9.81}
 wall: null
 protocol:
   kind: buckling_time
-  omega_bar_range: {min: 280, max: 600, count: 5}
+  omega_bar_range: {min: 200, max: 600, count: 5}
   adaptive: {target_ci: 0.005, per_round: 4, max_rounds: 4, below: [0.02, 0.05]}
   threshold: 0.9
   duration_bar: 1.2
