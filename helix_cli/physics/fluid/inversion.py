@@ -31,8 +31,13 @@ low rank (solved by Woodbury, helix_cli.integrator.linear).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg as la
+
+from helix_cli.physics.rod import kernels
+from helix_cli.physics.rod.kernels import njit
 
 BASES = ("hat", "bspline", "legendre", "full")
 DEFAULT_RCOND = 1e-10
@@ -62,9 +67,17 @@ def basis_matrix(n_nodes: int, basis: str = "hat", reduced_ratio: float = 1.0 / 
         raise ValueError(f"force basis must be one of {BASES}, got {basis!r}")
     if basis == "full":
         return np.eye(n_nodes)
-    b = _sampled_basis(n_nodes, basis, reduced_count(n_nodes, reduced_ratio, basis, n_reduced))
+    b = _cached_basis(n_nodes, basis, reduced_count(n_nodes, reduced_ratio, basis, n_reduced))
     if lengths is not None:
         b = b * (np.asarray(lengths, dtype=float) / np.mean(lengths))[:, None]
+    return b
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_basis(n_nodes: int, basis: str, m: int) -> np.ndarray:
+    """`_sampled_basis`, computed once per (N, basis, N*) and returned read-only."""
+    b = _sampled_basis(n_nodes, basis, m)
+    b.setflags(write=False)
     return b
 
 
@@ -94,9 +107,41 @@ def expand(basis: np.ndarray, reduced: np.ndarray) -> np.ndarray:
     return out.reshape((3 * n,) + shape[1:])
 
 
-def times_c(a: np.ndarray, basis: np.ndarray) -> np.ndarray:
-    """A C (3N, 3N*) for A (3N, 3N), without forming C."""
+def c_matrix(basis: np.ndarray) -> np.ndarray:
+    """C = kron(B, I3) (3N, 3N*) from B (N, N*)."""
     n, m = basis.shape
+    c = np.zeros((n, 3, m, 3))
+    for k in range(3):
+        c[:, k, :, k] = basis
+    return c.reshape(3 * n, 3 * m)
+
+
+@njit(cache=True, error_model="numpy")
+def _times_c_sparse(at, basis, out_t):
+    """out_t (N*, 3, 3N) = (A C)^T from A^T (3N, 3N) and B (N, N*), visiting only B's
+    nonzeros: row (r, k) of (A C)^T is sum_p B[p, r] A^T[3p + k] (unit-stride axpys)."""
+    n3 = at.shape[1]
+    n, m = basis.shape
+    for p in range(n):
+        for r in range(m):
+            v = basis[p, r]
+            if v != 0.0:
+                for k in range(3):
+                    src = 3 * p + k
+                    for i in range(n3):
+                        out_t[r, k, i] += v * at[src, i]
+
+
+def times_c(a: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """A C (3N, 3N*) for A (3N, 3N), without forming C. With the compiled kernels and a
+    sparse basis (hat, B-spline: at most a quarter of B nonzero) only B's nonzeros are
+    visited (~20x fewer flops than the dense product; the sums differ at round-off) and the
+    result is the transpose of a C-ordered array (F-ordered)."""
+    n, m = basis.shape
+    if kernels.ENABLED and np.count_nonzero(basis) <= 0.25 * basis.size:
+        out_t = np.zeros((m, 3, 3 * n))
+        _times_c_sparse(np.ascontiguousarray(a.T), np.ascontiguousarray(basis), out_t)
+        return out_t.reshape(3 * m, 3 * n).T
     a3 = a.reshape(3 * n, n, 3)
     out = np.empty((3 * n, m, 3))
     for c in range(3):                                              # force component
@@ -192,13 +237,11 @@ def resistance_operator(a: np.ndarray, basis: str = "hat", reduced_ratio: float 
         return Resistance(R=np.linalg.inv(a), A=a, basis=basis, singular_values=np.empty(0))
     b = basis_matrix(n3 // 3, basis, reduced_ratio, n_reduced, lengths)
     ac = times_c(a, b)
-    c_full = expand(b, np.eye(ac.shape[1]))                            # C (3N, 3N*)
+    c_full = c_matrix(b)                                                # C (3N, 3N*)
     if rcond <= NORMAL_MAX_RCOND:
         gram = ac.T @ ac                                                # G (3N*, 3N*)
-        try:
-            cho = la.cho_factor(gram, lower=False, check_finite=False)
-        except la.LinAlgError:
-            cho = None
+        c_up, info = la.lapack.dpotrf(gram, lower=0, clean=1)
+        cho = (c_up, False) if info == 0 else None
         if cho is not None:
             inv_cond, info = la.lapack.dpocon(cho[0], np.linalg.norm(gram, 1))
             if info == 0 and inv_cond * NORMAL_COND_LIMIT > 1.0:
