@@ -5,11 +5,9 @@
 # reads both.
 # omega_b ranges over a decade across the geometries (omega_b ~ EI/(mu l^2 r_h^2) roughly;
 # the Fig. S5 rod, lambda/l = 0.40, buckles at omega ~ 3.7 rad/s, omega_bar ~ 750; r_h/l =
-# 0.03 may need omega_bar ~ (0.0542/0.03)^2 x 400 ~ 1300), so
-# the file gives a range: evenly spaced today; the protocol's automatic choice around a
-# first estimate (issue 5, protocols/build.py `choose_omegas`) is meant to concentrate the
-# runs near each threshold. With the even grid F_M (last run below omega_b) is coarse:
-# compare d_F_M with d_F_M_extrapolated in the report's CSV.
+# 0.03 may need omega_bar ~ (0.0542/0.03)^2 x 400 ~ 1300): round 0 is 5 geometrically
+# spaced values over 80-2000 and the adaptive rounds (helix_cli.analysis.adaptive) find
+# each threshold to +-1 % (95 %) with the F_M runs 2 % and 5 % below it.
 #   helix run experiments/fig8.yaml && helix run experiments/fig8-radius.yaml
 #   helix report --figure 8
 name: fig8
@@ -27,11 +25,12 @@ fluid: {viscosity: 2.7, density: 1273, gravity: 9.81}   # rho_m = rho_r (Sec. V)
 wall: {distance_ratio: 0.2}
 protocol:
   kind: buckling_time
-  omega_bar_range: {min: 80, max: 1500, count: 36}
+  omega_bar_range: {min: 80, max: 2000, count: 5, spacing: geometric}
+  adaptive: {target_ci: 0.01, per_round: 4, max_rounds: 3, below: [0.02, 0.05]}
   threshold: 0.9
-  duration_bar: 4.0
+  duration_bar: 1.0
 numerics: {nodes: auto, dt: auto, coupling: implicit, hydrodynamics: lsbt}
 output: {sample_every_bar: 0.005}
 sweep:
-  rod.pitch_ratio: [0.1, 0.125, 0.15, 0.2, 0.236, 0.3, 0.35, 0.4]
+  rod.pitch_ratio: [0.1, 0.15, 0.2, 0.236, 0.3, 0.4]
   wall.distance_ratio: [0.2, null]

@@ -126,6 +126,19 @@ def test_buckling_time_needs_exactly_one_omega_set():
     assert [i.path for i in _errors(text)] == ["protocol.omega_bar_range.max"]
 
 
+def test_geometric_range_spacing():
+    from helix_cli.config.resolve import resolve_text
+    text = BASE_YAML.replace("kind: constant\n  omega_bar: 341\n",
+                             "kind: buckling_time\n  omega_bar_range: {min: 100, max: 1600, "
+                             "count: 5, spacing: geometric}\n")
+    proto = resolve_text(text, "exp.yaml").points[0].params["protocol"]
+    assert proto["omega_bars"] == pytest.approx([100, 200, 400, 800, 1600], rel=1e-12), \
+        proto["omega_bars"]
+    assert proto["adaptive"] is not None, "a range is adaptive by default"
+    bad = text.replace("min: 100", "min: 0")
+    assert [i.path for i in _errors(bad)] == ["protocol.omega_bar_range.min"]
+
+
 def test_ramp_omega_end_below_start_is_an_error():
     text = BASE_YAML.replace("kind: constant\n  omega_bar: 341\n  duration_bar: 0.3\n",
                              "kind: ramp\n  omega_bar_start: 300\n  omega_bar_end: 200\n"

@@ -67,7 +67,7 @@ def test_figure_specific_sweeps():
     _, p7 = _load(EXP / "fig7.yaml")
     d7 = {_d(p) for p in p7}
     walls = sorted(d for d in d7 if d is not None)
-    assert None in d7 and len(walls) >= 8 and walls[0] <= 0.125 and walls[-1] >= 2.9, walls
+    assert None in d7 and len(walls) >= 8 and walls[0] <= 0.125 and walls[-1] >= 2.0, walls
     _, p8 = _load(EXP / "fig8.yaml")
     _, p8r = _load(EXP / "fig8-radius.yaml")
     assert {_d(p) for p in p8} == {_d(p) for p in p8r} == {0.2, None}

@@ -320,8 +320,13 @@ def _resolve_protocol(ctx: _Ctx, pc, scales: Scales) -> dict | None:
                 return None
             # Round 0 of the adaptive choice (helix_cli.analysis.adaptive), or the whole set
             # with `adaptive: {enabled: false}`.
-            values = [float(x) for x in np.linspace(val.min, val.max, val.count)]
-            selection = {"range": {"min": val.min, "max": val.max, "count": val.count}}
+            if val.spacing == "geometric" and val.min <= 0:
+                ctx.error(("protocol", key, "min"), val.min, "> 0 with spacing: geometric", "")
+                return None
+            space = np.geomspace if val.spacing == "geometric" else np.linspace
+            values = [float(x) for x in space(val.min, val.max, val.count)]
+            selection = {"range": {"min": val.min, "max": val.max, "count": val.count,
+                                   "spacing": val.spacing}}
         else:
             if not val:
                 ctx.error(("protocol", key), val, "a non-empty list", "")

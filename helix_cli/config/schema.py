@@ -115,11 +115,13 @@ class RampProtocol(_Strict):
 
 
 class OmegaRange(_Strict):
-    """count values evenly spaced from min to max (inclusive)."""
+    """count values from min to max (inclusive), evenly or geometrically spaced."""
 
     min: NonNegFloat
     max: NonNegFloat
     count: int = Field(ge=1)
+    spacing: Literal["linear", "geometric"] = Field(
+        "linear", description="geometric: constant ratio (min > 0), for ranges over decades")
 
 
 class AdaptiveConfig(_Strict):
