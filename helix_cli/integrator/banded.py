@@ -104,3 +104,26 @@ def pb_solve(c: np.ndarray, b: np.ndarray, sparse: bool = False) -> np.ndarray:
     else:
         _pb_solve_dense(c, x2)
     return x
+
+
+@njit(cache=True, error_model="numpy")
+def _band_matvec(ab, kl, ku, x, y, mag):
+    n = x.shape[0]
+    for i in range(n):
+        s = 0.0
+        m = 0.0
+        for j in range(max(0, i - kl), min(n - 1, i + ku) + 1):
+            v = ab[ku + i - j, j] * x[j]
+            s += v
+            m += abs(v)
+        y[i] = s
+        mag[i] = m
+
+
+def band_matvec(ab: np.ndarray, kl: int, ku: int, x: np.ndarray):
+    """(K x, |K| |x|) for K in LAPACK general band storage ab[ku + i - j, j] = K[i, j]."""
+    x = np.ascontiguousarray(x, dtype=float)
+    y = np.empty_like(x)
+    mag = np.empty_like(x)
+    _band_matvec(np.ascontiguousarray(ab), kl, ku, x, y, mag)
+    return y, mag

@@ -180,11 +180,14 @@ class FreeDofSystem:
 
         def apply_j(x):
             """(J x, inf-norm of |K| |x|, the scale of round-off in J x)."""
-            kx = hv * x[cols]
-            mag = np.bincount(rows, weights=np.abs(kx), minlength=self.nf)
-            y = np.bincount(rows, weights=kx, minlength=self.nf)
-            y += kd * x
-            mag += np.abs(kd * x)
+            if kernels.ENABLED:
+                y, mag = banded.band_matvec(ab, self.lower, self.upper, x)
+            else:
+                kx = hv * x[cols]
+                mag = np.bincount(rows, weights=np.abs(kx), minlength=self.nf)
+                y = np.bincount(rows, weights=kx, minlength=self.nf)
+                y += kd * x
+                mag += np.abs(kd * x)
             y[pidx] += u[pidx] @ core_inv(right @ x[pidx])
             return y, np.max(mag, initial=0.0)
 
