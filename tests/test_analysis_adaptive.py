@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from helix_cli.analysis.adaptive import AdaptiveSettings, next_omegas
+from helix_cli.analysis.adaptive import AdaptiveSettings, next_omegas, run_rounds
 from helix_cli.analysis.buckling import fit_buckling_times
 
 OMEGA_B, C_TAU, DURATION = 3.686, 29.9, 40.0     # the Fig. S5 helix: rad/s, rad, s
@@ -26,18 +26,8 @@ def oracle(omega, scatter, rng):
 def drive(start, lo, hi, settings, scatter=0.003, seed=1):
     """The runner's loop without a database: returns (omega, buckled, tau, decisions)."""
     rng = np.random.default_rng(seed)
-    omega, buckled, tau, decisions = [], [], [], []
-    todo = list(start)
-    for rnd in range(1, 100):
-        for w in todo:
-            b, t = oracle(w, scatter, rng)
-            omega.append(w), buckled.append(b), tau.append(t)
-        dec = next_omegas(omega, buckled, tau, DURATION, (lo, hi), settings, rnd)
-        decisions.append(dec)
-        if dec.done or not dec.new:
-            break
-        todo = list(dec.new)
-    return np.array(omega), np.array(buckled), tau, decisions
+    return run_rounds(lambda ws: [oracle(w, scatter, rng) for w in ws], start, DURATION,
+                      (lo, hi), settings)
 
 
 def test_refines_omega_b_to_the_target_from_a_coarse_range():

@@ -174,3 +174,25 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
     if not new:
         note += "; no new omega possible (range or spacing exhausted)"
     return OmegaDecision(tuple(new), not new, wb, ci, rel, note, n_b)
+
+
+def run_rounds(run, start, duration: float, omega_range: tuple[float, float],
+               settings: AdaptiveSettings = AdaptiveSettings()):
+    """The adaptive loop without a database, for planning and tests.
+
+    run(omegas) -> [(buckled, tau or None)] for a list of omega [rad/s] (e.g. an Eq. S6
+    oracle); start: round 0. Returns (omega (n,), buckled (n,), tau list, decisions).
+    """
+    omega, buckled, tau, decisions = [], [], [], []
+    todo = list(start)
+    for rnd in range(1, settings.max_rounds + 2):
+        for w, (b, t) in zip(todo, run(todo)):
+            omega.append(w)
+            buckled.append(bool(b))
+            tau.append(t)
+        dec = next_omegas(omega, buckled, tau, duration, omega_range, settings, rnd)
+        decisions.append(dec)
+        if dec.done or not dec.new:
+            break
+        todo = list(dec.new)
+    return np.array(omega), np.array(buckled, dtype=bool), tau, decisions
