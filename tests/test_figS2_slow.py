@@ -12,7 +12,8 @@ import pytest
 
 from helix_cli.config.resolve import resolve_file
 from helix_cli.report.data import open_report_data
-from helix_cli.report.strains import buckling_time_bar, strain_episodes
+from helix_cli.report.strains import (curvature_norm, scalar_bending_strain,
+                                      strain_episodes)
 from helix_cli.runner import RunOptions, run_experiment
 from report_synth import num, read_csv
 
@@ -43,9 +44,29 @@ def test_strain_episodes_known_signal():
     assert short["plateau_mean"] is None and short["settle_t_bar"] is None, short
     # unbuckled: the peak is the maximum of the whole series
     assert strain_episodes(t, v, None)["peak"] == pytest.approx(0.035, abs=1e-15)
-    h = np.where(t < 0.4, 1.05, 0.5)
-    assert buckling_time_bar(t, h, 0.9) == 0.4
-    assert buckling_time_bar(t, np.ones_like(t), 0.9) is None
+
+
+def test_scalar_bending_strain_on_circles():
+    # nodes on a circle of radius R with turning angle phi between edges: |kb| = 2 tan(phi/2)
+    # exactly (discrete curvature binormal), edges 2 R sin(phi/2); bending a circle of R0 into
+    # one of R1 with the same edge length changes |kb| by 2 tan(phi1/2) - 2 tan(phi0/2).
+    n, h = 21, 0.01
+    def circle(R):
+        phi = 2 * np.arcsin(h / (2 * R))
+        a = phi * np.arange(n)
+        return R * np.column_stack([np.cos(a), np.sin(a), np.zeros(n)]), phi
+    x0, p0 = circle(0.05)
+    x1, p1 = circle(0.04)
+    k, li = curvature_norm(x0)
+    assert np.allclose(k, 2 * np.tan(p0 / 2), rtol=1e-12), f"|kb| {k[0]} vs {2 * np.tan(p0 / 2)}"
+    assert np.allclose(li, h, rtol=1e-12), f"Voronoi length {li[0]} vs {h}"
+    r0 = 1e-3
+    eps = scalar_bending_strain(x1, x0, r0)
+    want = abs(2 * np.tan(p1 / 2) - 2 * np.tan(p0 / 2)) * r0 / h
+    assert eps.shape == (n - 2,) and np.allclose(eps, want, rtol=1e-10), f"{eps[0]} vs {want}"
+    # a rigid motion changes nothing
+    rot = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])
+    assert np.max(scalar_bending_strain(x0 @ rot.T + 0.3, x0, r0)) < 1e-12
 
 
 @pytest.mark.slow
@@ -64,10 +85,16 @@ def test_reduced_figS2_after_buckling(repo, db_url, tmp_path):
     runs = con.execute("SELECT id, stopped FROM runs").fetchall()
     assert len(runs) == 2, runs
     for rid, stopped in runs:
-        # buckling time straight from the stored samples (first h_bar <= 0.9)
-        (tau,) = con.execute("SELECT MIN(t_bar) FROM samples WHERE run_id = ? AND h_bar <= 0.9",
-                             (rid,)).fetchone()
-        assert tau is not None, f"run {rid} ({stopped}) did not buckle at omega_bar = 480"
+        # buckling time straight from the stored samples: the first h_bar <= 0.9, linearly
+        # interpolated from the sample before it (the run_results rule, Sec. S4)
+        (t1,) = con.execute("SELECT MIN(t_bar) FROM samples WHERE run_id = ? AND h_bar <= 0.9",
+                            (rid,)).fetchone()
+        assert t1 is not None, f"run {rid} ({stopped}) did not buckle"
+        h1 = con.execute("SELECT h_bar FROM samples WHERE run_id = ? AND t_bar = ?",
+                         (rid, t1)).fetchone()[0]
+        t0, h0 = con.execute("SELECT t_bar, h_bar FROM samples WHERE run_id = ? AND t_bar < ? "
+                             "ORDER BY t_bar DESC LIMIT 1", (rid, t1)).fetchone()
+        tau = t0 + (h0 - 0.9) / (h0 - h1) * (t1 - t0)
         post = [r for r in rows if int(r["run_id"]) == rid and r["strain"] == "bend_strain"
                 and r["after_buckling"] == "True"]
         assert post, f"run {rid}: no post-buckling rows in figS2.csv"
@@ -85,4 +112,4 @@ def test_reduced_figS2_after_buckling(repo, db_url, tmp_path):
         got = summ["bend_strain plateau %"] / 100
         # same samples, different summation order: round-off only
         assert abs(got - want) <= 1e-12 * want, f"run {rid}: plateau {got} vs SQL {want}"
-        assert summ["tau_bar"] == pytest.approx(tau, abs=1e-12), (summ["tau_bar"], tau)
+        assert summ["tau_bar"] == pytest.approx(tau, rel=1e-9), (summ["tau_bar"], tau)

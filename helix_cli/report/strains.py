@@ -12,11 +12,13 @@ gets its own pair of rows, the representative run first.
 Fig. S2: the means along s (the samples' stretch_strain, bend_strain, twist_strain) vs
 t_bar, with a wall (solid) and without (dashed), one column per omega_bar, h_bar(t) below.
 Per run the summary (figS2-summary.csv) gives, for each strain, the pre-buckling peak (max
-over t_bar <= tau_bar, tau_bar = first h_bar <= threshold as in run_results; the whole run if
+over t_bar <= tau_bar, tau_bar = the run_results buckling time: first h_bar <= threshold,
+interpolated between samples; the whole run if
 it did not buckle), the overall maximum, the post-buckling plateau (mean and std over
 PLATEAU_WINDOW) and the end of the transient (the first t_bar >= tau_bar after which the
 strain stays within SETTLE_BAND of the plateau mean up to the window's end); the same for
-h_bar (h_bar_plateau, h_bar settle t_bar).
+h_bar (h_bar_plateau, h_bar settle t_bar), and for the bending strain read with the scalar
+curvature (scalar_bending_strain, from the snapshots: peak and plateau only).
 Strains are plotted in percent.
 """
 
@@ -31,6 +33,9 @@ from helix_cli.report.common import ReportResult, dbar_label, new_figure, save_f
 from helix_cli.report.data import ReportData, fmt_dbar
 from helix_cli.report.flow import (FIG3_D_BAR, FIG3_OMEGA_BAR, FIG3_SNAPSHOT_TOL, FIG3_T_BARS,
                                    pick_representative_run)
+from helix_cli.analysis.buckling import buckling_time
+from helix_cli.physics.params import RodParams
+from helix_cli.physics.rod.geometry import helix_nodes
 from helix_cli.store.models import Run
 
 STRAINS = (("stretch_strain", r"stretching $|\varepsilon|$", "tab:green"),
@@ -58,13 +63,6 @@ def arc_length_coords(positions: np.ndarray, n_values: int) -> np.ndarray:
     if n_values == n - 2:
         return s[1:-1]
     raise ValueError(f"a strain array of length {n_values} does not fit {n} nodes")
-
-
-def buckling_time_bar(t_bar: np.ndarray, h_bar: np.ndarray, threshold: float = 0.9
-                      ) -> float | None:
-    """First t_bar with h_bar <= threshold (the run_results definition), None if never."""
-    hit = np.flatnonzero(np.asarray(h_bar) <= threshold)
-    return float(np.asarray(t_bar)[hit[0]]) if hit.size else None
 
 
 def strain_episodes(t_bar: np.ndarray, v: np.ndarray, tau_bar: float | None,
@@ -104,6 +102,44 @@ def strain_episodes(t_bar: np.ndarray, v: np.ndarray, tau_bar: float | None,
     later = t[upto & (t >= start) & (t > last_far)]
     out["settle_t_bar"] = float(later[0]) if later.size else None
     return out
+
+
+def curvature_norm(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|kb_i| = |2 e^{i-1} x e^i / (|e^{i-1}||e^i| + e^{i-1}.e^i)| (Eq. 2's curvature
+    binormal, dimensionless) at the internal nodes (N-2,) and the Voronoi lengths
+    l_i = (|e^{i-1}| + |e^i|)/2 [m] (N-2,), from positions x (N, 3)."""
+    e = np.diff(np.asarray(x, dtype=float), axis=0)
+    a, b = e[:-1], e[1:]
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    kb = 2.0 * np.cross(a, b) / (la * lb + np.einsum("ij,ij->i", a, b))[:, None]
+    return np.linalg.norm(kb, axis=1), 0.5 * (la + lb)
+
+
+def scalar_bending_strain(x: np.ndarray, x_rest: np.ndarray, r0: float) -> np.ndarray:
+    """The literal reading of Sec. S2, eps_b^i = | |kb_i| - |kb_i|_r | r0 / l_i (N-2,), with
+    the scalar curvature instead of helix's material curvature vector (measurements.py);
+    frame-free, so it needs only the positions (N, 3) and the rest positions (N, 3)."""
+    k, _ = curvature_norm(x)
+    k_r, l_r = curvature_norm(x_rest)
+    return np.abs(k - k_r) * r0 / l_r
+
+
+def scalar_bending_series(data: ReportData, run) -> tuple[np.ndarray, np.ndarray]:
+    """(t_bar, mean scalar_bending_strain) over the run's snapshots; the rest positions are
+    the stress-free helix of the run's stored rod parameters."""
+    times = data.snapshot_times(run.id)
+    if not times:
+        return np.empty(0), np.empty(0)
+    rod = run.params["rod"]
+    rp = RodParams(**{k: rod[k] for k in ("young_modulus", "shear_modulus", "density",
+                                          "cross_section_radius", "axial_length", "pitch",
+                                          "helix_radius", "handedness")})
+    first = data.snapshot(times[0][0])
+    x_rest = helix_nodes(rp, n_nodes=len(first["positions"]))
+    r0 = float(rod["cross_section_radius"])
+    vals = [float(np.mean(scalar_bending_strain(data.snapshot(sid)["positions"], x_rest, r0)))
+            for sid, _, _ in times]
+    return np.array([tb for _, _, tb in times]), np.array(vals)
 
 
 def _stopped(data: ReportData, run_ids: list[int]) -> dict[int, str | None]:
@@ -246,7 +282,7 @@ def figure_S2(data: ReportData, experiments: list[str], out_dir: Path,
             res_r = data.result_of(r) or {}
             tau_bar = res_r.get("tau_bar") if res_r.get("buckled") else None
             if tau_bar is None:
-                tau_bar = buckling_time_bar(s["t_bar"], s["h_bar"], thr)
+                tau_bar = buckling_time(s["t_bar"], s["h_bar"], thr)   # run_results' rule
             summ = {"run_id": r.id, "D_bar": fmt_dbar(r.wall_distance_ratio),
                     "omega_bar": r.omega_bar, "stopped": stopped.get(r.id),
                     "t_bar_end": float(s["t_bar"][-1]) if s["t_bar"].size else None,
@@ -275,6 +311,11 @@ def figure_S2(data: ReportData, experiments: list[str], out_dir: Path,
                 summ[f"{name} plateau std %"] = pct(ep["plateau_std"])
                 summ[f"{name} settle t_bar"] = ep["settle_t_bar"]
                 summ[f"final {name} %"] = float(100 * v[np.isfinite(v)][-1])
+            tk, vk = scalar_bending_series(data, r)
+            if vk.size:
+                ek = strain_episodes(tk, vk, tau_bar, window)
+                summ["scalar-curvature bend peak %"] = pct(ek["peak"])
+                summ["scalar-curvature bend plateau %"] = pct(ek["plateau_mean"])
             res.summary.append(summ)
     res.table = rows
     if not rows or (res.missing and not partial):
