@@ -34,15 +34,21 @@ import math
 
 import numpy as np
 
+from helix_cli.physics.rod import kernels
 from helix_cli.physics.rod.frames import signed_angle, unwrap_to
 
 
 def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     """Right-hand rotation by `angle` [rad] about the unit vector `axis` (3, 3)."""
-    a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+    a0, a1, a2 = (float(v) for v in axis)
+    n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    a0, a1, a2 = a0 / n, a1 / n, a2 / n
+    s, c1 = math.sin(angle), 1.0 - math.cos(angle)
+    # I + sin K + (1 - cos) K^2, K = [a]_x, K^2 = a a^T - I (written out: ~20x cheaper
+    # than building K and multiplying for the per-step clamp)
+    return np.array([[1.0 + c1 * (a0 * a0 - 1.0), c1 * a0 * a1 - s * a2, c1 * a0 * a2 + s * a1],
+                     [c1 * a1 * a0 + s * a2, 1.0 + c1 * (a1 * a1 - 1.0), c1 * a1 * a2 - s * a0],
+                     [c1 * a2 * a0 - s * a1, c1 * a2 * a1 + s * a0, 1.0 + c1 * (a2 * a2 - 1.0)]])
 
 
 class FixedNodes:
@@ -102,18 +108,22 @@ class RotatingClamp:
     def rotation(self, t: float) -> np.ndarray:
         return rotation_matrix(self.axis_direction, self.schedule.phase(t))
 
-    def positions(self, t: float) -> np.ndarray:
-        """Prescribed positions (2, 3) of nodes 0 and 1 at time t [m]."""
-        R = self.rotation(t)
+    def positions(self, t: float, R: np.ndarray | None = None) -> np.ndarray:
+        """Prescribed positions (2, 3) of nodes 0 and 1 at time t [m] (R: rotation(t))."""
+        R = self.rotation(t) if R is None else R
         return self.axis_point + (self.x01 - self.axis_point) @ R.T
 
     def apply(self, q: np.ndarray, t: float, rod) -> None:
-        q[rod.node_dofs[:2]] = self.positions(t)
+        R = self.rotation(t)
+        q[0:3], q[4:7] = self.positions(t, R)                 # nodes 0 and 1
         if self.mode == "parallel":
             q[3] = self.theta0
             return
+        target = R @ self.m1_0
+        if kernels.ENABLED:
+            q[3] = kernels.clamp_angle(q, rod.frames.d1[0], rod.frames.tangent[0], target, q[3])
+            return
         d1, tan = rod.transported_d1(q, 0)
-        target = self.rotation(t) @ self.m1_0
         raw = signed_angle(d1, target[None, :], tan)
         q[3] = float(unwrap_to(raw, np.array([q[3]]))[0])
 

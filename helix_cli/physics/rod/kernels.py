@@ -153,6 +153,40 @@ def _kinematics(x, theta, d1_src, t_src, rt_src, e, length, t, d1, d2, m1, m2, k
         twist[i] = theta[i + 1] - theta[i] + r            # Eq. 4
 
 
+@njit(cache=True, error_model="numpy")
+def _clamp_angle(q, d1_src, t_src, target, previous):
+    """theta^0 of the rigid clamp (boundary.RotatingClamp): the signed angle about t^0 from
+    the time-parallel transport of d1^0 (rod.transported_d1) to `target`, unwrapped against
+    `previous` (frames.signed_angle, frames.unwrap_to)."""
+    e0, e1, e2 = q[4] - q[0], q[5] - q[1], q[6] - q[2]
+    ln = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    b0, b1, b2 = e0 / ln, e1 / ln, e2 / ln
+    a0, a1, a2 = t_src[0], t_src[1], t_src[2]
+    u0, u1, u2 = d1_src[0], d1_src[1], d1_src[2]
+    c0 = a1 * b2 - a2 * b1
+    c1 = a2 * b0 - a0 * b2
+    c2 = a0 * b1 - a1 * b0
+    cs = a0 * b0 + a1 * b1 + a2 * b2
+    cu = (c0 * u0 + c1 * u1 + c2 * u2) / (1.0 + cs)
+    v0 = cs * u0 + (c1 * u2 - c2 * u1) + c0 * cu
+    v1 = cs * u1 + (c2 * u0 - c0 * u2) + c1 * cu
+    v2 = cs * u2 + (c0 * u1 - c1 * u0) + c2 * cu
+    nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    v0, v1, v2 = v0 / nv, v1 / nv, v2 / nv
+    w0, w1, w2 = target[0], target[1], target[2]
+    x0 = v1 * w2 - v2 * w1
+    x1 = v2 * w0 - v0 * w2
+    x2 = v0 * w1 - v1 * w0
+    raw = math.atan2(x0 * b0 + x1 * b1 + x2 * b2, v0 * w0 + v1 * w1 + v2 * w2)
+    return raw + TWO_PI * np.rint((previous - raw) / TWO_PI)
+
+
+def clamp_angle(q: np.ndarray, d1_source: np.ndarray, t_source: np.ndarray,
+                target: np.ndarray, previous: float) -> float:
+    """Compiled theta^0 of the rigid rotating clamp (see `_clamp_angle`)."""
+    return float(_clamp_angle(q, d1_source, t_source, target, float(previous)))
+
+
 def kinematics(x: np.ndarray, theta: np.ndarray, d1_source: np.ndarray,
                t_source: np.ndarray, ref_twist_source: np.ndarray):
     """Same contract as frames.kinematics (returns a frames.Kinematics)."""

@@ -126,8 +126,8 @@ class DiscreteRod:
     def transported_d1(self, q: np.ndarray, edges) -> np.ndarray:
         """Reference director d1 of the given edges transported to q's tangents, (k, 3)."""
         edges = np.atleast_1d(edges)
-        x = q[self.node_dofs]
-        e = x[edges + 1] - x[edges]
+        nd = self.node_dofs
+        e = q[nd[edges + 1]] - q[nd[edges]]
         t = e / np.linalg.norm(e, axis=1)[:, None]
         d1 = fr.parallel_transport(self.frames.d1[edges], self.frames.tangent[edges], t)
         return d1 / np.linalg.norm(d1, axis=1)[:, None], t
