@@ -205,6 +205,11 @@ def run(experiment: Path = typer.Argument(..., help="Experiment file (YAML)."),
         for p in report.planned:
             _add(t, p.plan.run_key[:12], p.plan.label(), p.action, p.note)
         _out().print(t)
+        n_adaptive = sum(bool(pt.params["protocol"].get("adaptive")) for pt in exp.points)
+        if n_adaptive:
+            _out().print(f"{n_adaptive} point(s) choose further omega values automatically "
+                         "after these runs (protocol.adaptive): the plan shows round 0 only",
+                         markup=False)
         raise typer.Exit(0)
     out = _out()
     n_skip = sum(p.action == "skip-completed" for p in report.planned)
