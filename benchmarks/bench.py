@@ -51,6 +51,7 @@ from helix_cli.physics.fluid import coupling as fluid_coupling  # noqa: E402
 from helix_cli.physics.fluid.lsbt import geometry_matrix  # noqa: E402
 from helix_cli.physics.fluid.wall import PlaneWall  # noqa: E402
 from helix_cli.physics.params import FluidParams, NumericsParams, RodParams  # noqa: E402
+from helix_cli.physics.rod import kernels  # noqa: E402
 from helix_cli.physics.rod.boundary import RotatingClamp  # noqa: E402
 from helix_cli.physics.rod.geometry import helix_nodes  # noqa: E402
 from helix_cli.physics.rod.rod import DiscreteRod  # noqa: E402
@@ -318,6 +319,38 @@ def section_scaling(args) -> None:
     print(f"peak RSS of this process: {rss:.0f} MiB")
 
 
+def compiled_dispatchers() -> list:
+    """The Numba dispatchers of the hot path (rod, fluid, Newton linear algebra)."""
+    from helix_cli.integrator import banded
+    from helix_cli.physics.fluid import inversion, lsbt
+    out = []
+    for mod in (kernels, lsbt, inversion, banded):
+        for name in dir(mod):
+            obj = getattr(mod, name)
+            if hasattr(obj, "stats") and hasattr(obj, "py_func") and obj.__module__ == mod.__name__:
+                out.append(obj)
+    return out
+
+
+def kernel_warmup() -> None:
+    """Compile (cold cache) or load (warm cache) every kernel with two implicit steps of a small
+    rod, and say which: the cost every fresh process (e.g. a `helix run --workers` worker)
+    pays once."""
+    print(f"kernels: {kernels.active()} (HELIX_KERNELS; numba importable: {kernels.AVAILABLE})")
+    if not kernels.ENABLED:
+        return
+    t0 = time.perf_counter()
+    rod, stepper, _, dt = stepping_setup(12)
+    stepper.step(0.0, dt)
+    stepper.step(dt, dt)
+    wall = time.perf_counter() - t0
+    disp = compiled_dispatchers()
+    hits = sum(sum(d.stats.cache_hits.values()) for d in disp)
+    misses = sum(sum(d.stats.cache_misses.values()) for d in disp)
+    print(f"kernel warm-up (first calls in this process, N = 12 rod + 2 steps): {wall:.2f} s wall; "
+          f"{len(disp)} kernels, on-disk cache hits {hits}, misses (compiled now) {misses}")
+
+
 def machine() -> None:
     cpu = "unknown"
     with contextlib.suppress(OSError):
@@ -357,6 +390,7 @@ def main(argv=None) -> None:
         machine()
         print(f"glibc allocator tuned (helix_cli.driver.tune_allocator): {tuned}")
         t0 = time.perf_counter()
+        kernel_warmup()
         if "1" in args.sections:
             section_runs(args)
         if "2" in args.sections:
