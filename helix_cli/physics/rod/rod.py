@@ -10,6 +10,10 @@ Lumped mass (ndof,): each node carries rho A times its Voronoi length (half of e
 rest edge), on its three position DOFs [kg]; each edge angle carries the rotary inertia of a
 solid cylinder about its own axis, I_theta = rho J |e|_r = (1/2) rho A r0^2 |e|_r with
 J = pi r0^4 / 2 [kg m^2].
+
+Kinematics and elastic terms run in the compiled kernels of kernels.py (same formulas, equal
+to round-off) unless HELIX_KERNELS=numpy or Numba is missing; the energy classes' `local()`
+are the NumPy reference.
 """
 
 from __future__ import annotations
