@@ -145,6 +145,15 @@ def test_summaries_and_shifts_recover_synthetic_truth():
     assert fig6[0.143]["reference"] == 0.273
 
 
+def test_wall_contact_taus_are_flagged():
+    recs = _records(0.143)
+    assert not any("wall-contact" in f for f in summarize_groups(recs)[0].flags)
+    for r in recs[:2]:
+        r["stopped"] = "wall_contact"
+    flags = summarize_groups(recs)[0].flags
+    assert any("tau of 2 of 6 fitted runs is the wall-contact time" in f for f in flags), flags
+
+
 def test_missing_reference_and_fallbacks():
     recs = _records(0.2, pitch=0.1, wb=3.0, k=1e-4)  # no no-wall group for this pitch
     rows = compute_shifts(summarize_groups(recs), "no_wall")

@@ -280,6 +280,11 @@ def _summarize(key: tuple, recs: list[dict], uncertainty: str, fm_method: str,
             fit_sigma = fit.omega_b_sigma
             runs_for_wb = timed
             g.flags.extend(fit.flags)
+            contact = [r for r in timed if r.get("stopped") == "wall_contact"]
+            if contact:
+                g.flags.append(f"tau of {len(contact)} of {len(timed)} fitted runs is the "
+                               "wall-contact time (the rod touched the wall before h_bar "
+                               "reached the threshold): omega_b is biased low")
     if g.omega_b is None and g.omega_b_ramp is not None:
         g.omega_b, g.omega_b_method = g.omega_b_ramp, "ramp"
         runs_for_wb = [r for r in recs if _num(r.get("omega_b_ramp")) is not None]

@@ -85,6 +85,7 @@ class RunInfo:
     t_end: float | None
     result: dict | None = None
     result_recomputed: bool = False
+    stopped: str | None = None          # runs.stopped: duration | h_bar_threshold | wall_contact
 
     @property
     def completed(self) -> bool:
@@ -227,7 +228,7 @@ class ReportData:
             omega_bar=run.omega_bar, wall_distance_ratio=run.wall_distance_ratio,
             pitch_ratio=run.pitch_ratio, radius_ratio=run.radius_ratio,
             params=run.params or {}, coords=run.coords or {}, n_nodes=run.n_nodes,
-            t_end=run.t_end, result=res.get(run.id)) for run, exp in rows]
+            t_end=run.t_end, result=res.get(run.id), stopped=run.stopped) for run, exp in rows]
         if not dedupe:
             return out
         best: dict[str, RunInfo] = {}
@@ -325,7 +326,7 @@ class ReportData:
             "f_p_mean": res.get("f_p_mean"), "f_p_std": res.get("f_p_std"),
             "inversion_error_mean": self.inversion_error_mean(run.id),
             "omega_b_ramp": self.omega_b_ramp(run.id) if run.protocol == "ramp" else None,
-            "duration": run.duration, "time_scale": sc.get("time"),
+            "duration": run.duration, "time_scale": sc.get("time"), "stopped": run.stopped,
             "force_scale": sc.get("force"),
         }
         return rec
