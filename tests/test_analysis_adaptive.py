@@ -88,20 +88,28 @@ def test_new_values_stay_in_range_and_apart():
 
 def test_fit_of_exact_times_needs_no_refinement_beyond_the_F_M_runs():
     # Exact Eq. S6 times: the fit's interval is ~0 at once; only the F_M runs are added.
-    w = OMEGA_B * np.array([1.05, 1.1, 1.2, 1.4])
+    w = OMEGA_B * np.array([1.05, 1.1, 1.2, 1.3, 1.4])
     t = C_TAU / (w - OMEGA_B)
     fit = fit_buckling_times(w, t)
     assert fit.omega_b_ci95 / fit.omega_b < 1e-6
-    dec = next_omegas(w, [True] * 4, t, 1e6, (1.0, 10.0), AdaptiveSettings(), 1)
+    dec = next_omegas(w, [True] * 5, t, 1e6, (1.0, 10.0), AdaptiveSettings(), 1)
     assert not dec.done and len(dec.new) == 2
     assert np.allclose(sorted(dec.new), [OMEGA_B * 0.95, OMEGA_B * 0.98], rtol=1e-6), dec.new
     w2 = np.r_[w, dec.new]
-    dec2 = next_omegas(w2, [True] * 4 + [False] * 2, list(t) + [None, None], 1e6,
+    dec2 = next_omegas(w2, [True] * 5 + [False] * 2, list(t) + [None, None], 1e6,
                        (1.0, 10.0), AdaptiveSettings(), 2)
     assert dec2.done and not dec2.new, dec2.note
 
 
-@pytest.mark.parametrize("bad", [dict(target_ci=0), dict(per_round=0), dict(below=(1.2,))])
+def test_a_tight_fit_through_few_runs_does_not_stop_the_refinement():
+    w = OMEGA_B * np.array([1.1, 1.2, 1.4])
+    t = C_TAU / (w - OMEGA_B)
+    dec = next_omegas(w, [True] * 3, t, DURATION, (1.0, 10.0), AdaptiveSettings(), 1)
+    assert not dec.done and dec.new and "only 3 < 5 buckled" in dec.note, dec.note
+
+
+@pytest.mark.parametrize("bad", [dict(target_ci=0), dict(per_round=0), dict(below=(1.2,)),
+                                 dict(min_buckled=2)])
 def test_settings_are_checked(bad):
     with pytest.raises(ValueError):
         AdaptiveSettings(**bad)

@@ -9,8 +9,8 @@ Strategy (all omega in rad/s, t in s):
 1. No run buckled: extend towards the top of the search range.
 2. Fewer than 3 buckled runs (no Eq. S6 fit yet): place runs just above the bracket's estimate
    of omega_b, at offsets where Eq. S6 predicts tau between ~0.15 and ~0.7 of the duration.
-3. A fit: stop when its 95 % half-width relative to omega_b is <= target_ci and the steady runs
-   just below omega_b that define F_M exist; else add runs at omega_b + C_tau/tau_k with
+3. A fit: stop when its 95 % half-width relative to omega_b is <= target_ci, at least
+   min_buckled runs buckled, and the steady runs just below omega_b that define F_M exist; else add runs at omega_b + C_tau/tau_k with
    tau_k = duration x (0.75 ... 0.15): the slow runs near threshold are the ones that pin
    omega_b, the fast ones C_tau.
 The F_M runs (`below` fractions: omega_b (1 - b)) are added as soon as the relative interval
@@ -34,7 +34,9 @@ class AdaptiveSettings:
     values added per round; max_rounds: refinement rounds after the first; below: fractions b
     for the F_M runs at omega_b (1 - b); below_after: relative half-width from which the F_M
     runs are placed; min_separation: closest relative spacing of two omega values; relative:
-    weighting of the Eq. S6 fit (as `summarize_groups`, whose default is unweighted)."""
+    weighting of the Eq. S6 fit (as `summarize_groups`, whose default is unweighted);
+    min_buckled: buckled runs needed before the interval may stop the refinement (3 points
+    leave 1 degree of freedom: a fit through them can be tight by chance)."""
 
     target_ci: float = 0.005
     per_round: int = 4
@@ -43,6 +45,7 @@ class AdaptiveSettings:
     below_after: float = 0.02
     min_separation: float = 0.002
     relative: bool = False
+    min_buckled: int = 5
 
     def __post_init__(self):
         if not 0 < self.target_ci < 1:
@@ -51,6 +54,8 @@ class AdaptiveSettings:
             raise ValueError(f"per_round must be >= 1, got {self.per_round}")
         if self.max_rounds < 0:
             raise ValueError(f"max_rounds must be >= 0, got {self.max_rounds}")
+        if self.min_buckled < 3:
+            raise ValueError(f"min_buckled must be >= 3 (Eq. S6 fit), got {self.min_buckled}")
         if any(not 0 < b < 1 for b in self.below):
             raise ValueError(f"below fractions must be in (0, 1), got {self.below}")
 
@@ -159,7 +164,7 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
     wb, ci = fit.omega_b, fit.omega_b_ci95
     rel = ci / wb if wb > 0 else math.inf
     below = _below_runs(wb, omega, buckled, settings) if rel <= settings.below_after else []
-    if rel <= settings.target_ci:
+    if rel <= settings.target_ci and n_b >= settings.min_buckled:
         new = _fresh(below, omega, lo, hi, sep)
         note = (f"omega_b = {wb:.6g} +- {ci:.3g} rad/s ({100 * rel:.2f} %) <= target "
                 f"{100 * settings.target_ci:.2f} %")
@@ -169,8 +174,9 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
     new = _fresh(list(wb + offsets) + below, omega, lo, hi, sep)
     if not new:
         new = _fresh(wb + 0.5 * offsets, omega, lo, hi, sep)
-    note = (f"omega_b = {wb:.6g} +- {ci:.3g} rad/s ({100 * rel:.2f} %) > target "
-            f"{100 * settings.target_ci:.2f} %: {len(new)} more")
+    why = (f"> target {100 * settings.target_ci:.2f} %" if rel > settings.target_ci else
+           f"but only {n_b} < {settings.min_buckled} buckled runs")
+    note = f"omega_b = {wb:.6g} +- {ci:.3g} rad/s ({100 * rel:.2f} %) {why}: {len(new)} more"
     if not new:
         note += "; no new omega possible (range or spacing exhausted)"
     return OmegaDecision(tuple(new), not new, wb, ci, rel, note, n_b)
