@@ -260,3 +260,29 @@ def test_max_propulsive_force_definitions():
     assert max_propulsive_force(w, f, 3.0).omega == 2.5, "omega == omega_b must be excluded"
     with pytest.raises(ValueError):
         max_propulsive_force(w, f, wb, method="max")
+
+
+def test_fit_near_threshold_ignores_saturated_far_runs():
+    # Near omega_b, exact Eq. S6; far above it (5-20 omega_b) the buckling time saturates at
+    # the transient time t_sat (as the Fig. 8 runs of the low-pitch rods do).
+    from helix_cli.analysis.buckling import fit_near_threshold
+    wb, c, t_sat = 100.0, 20.0, 0.05
+    w = np.array([110.0, 120.0, 140.0, 170.0, 190.0, 500.0, 1000.0, 2000.0])
+    t = np.maximum(c / (w - wb), t_sat)
+    t[-1] = 0.1                                  # even non-monotonic, as in the data
+    plain = fit_buckling_times(w, t)
+    fit, used = fit_near_threshold(w, t)
+    assert used.tolist() == [True] * 5 + [False] * 3, used
+    assert abs(fit.omega_b - wb) < 1e-6 * wb and abs(fit.C_tau - c) < 1e-6 * c, \
+        f"omega_b {fit.omega_b} vs {wb}, C_tau {fit.C_tau} vs {c}"
+    assert abs(plain.omega_b - wb) > 100 * abs(fit.omega_b - wb) + 1e-3, \
+        f"the far runs should bias the plain fit: {plain.omega_b} vs {fit.omega_b}"
+    # With only two runs near the threshold (the Fig. 8 low-pitch case) the plain fit is
+    # spoiled (omega_b far off); the near-threshold fit refuses.
+    w2, t2 = w[[3, 4, 5, 6, 7]], t[[3, 4, 5, 6, 7]]
+    assert abs(fit_buckling_times(w2, t2).omega_b - wb) > 10, "plain fit of few near runs"
+    with pytest.raises(ValueError):
+        fit_near_threshold(w2, t2)
+    assert any("3 run(s) above 2 omega_b left out" in f for f in fit.flags), fit.flags
+    with pytest.raises(ValueError):
+        fit_near_threshold(np.array([110.0, 500.0, 1000.0]), np.array([2.0, 0.05, 0.05]))

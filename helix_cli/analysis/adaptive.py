@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from helix_cli.analysis.buckling import fit_buckling_times, refine_buckling_estimate
+from helix_cli.analysis.buckling import (FIT_WINDOW, fit_near_threshold,
+                                         refine_buckling_estimate)
 
 
 @dataclass(frozen=True)
@@ -132,22 +133,29 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
         new = _fresh(np.geomspace(top, hi, n_new + 1)[1:], omega, lo, hi, sep)
         return OmegaDecision(tuple(new), False, note="no run buckled: towards the range top")
 
+    # Eq. S6 holds near the threshold only (fit_near_threshold): runs far above the slowest
+    # buckled one inform neither the fit nor the bracket's two-run estimate.
+    near = timed & (omega <= FIT_WINDOW * omega[timed].min()) if n_b else timed
     fit = None
-    if n_b >= 3 and np.unique(omega[timed]).size >= 2:
+    if n_b >= 3:
         try:
-            fit = fit_buckling_times(omega[timed], tau[timed], relative=settings.relative)
+            fit, used = fit_near_threshold(omega[timed], tau[timed], relative=settings.relative)
         except ValueError:
             fit = None
-        if fit is not None and ("omega_b_at_bound" in fit.flags
-                                or not math.isfinite(fit.omega_b_ci95)):
+        if fit is not None and ("omega_b_at_bound" in fit.flags or not fit.omega_b > 0
+                                or not math.isfinite(fit.omega_b_ci95)
+                                or fit.omega_b_ci95 > 0.5 * fit.omega_b):
             fit = None
+        if fit is not None:
+            n_b = int(used.sum())
 
     if fit is None:
-        br = refine_buckling_estimate(omega, buckled, duration, tau=tau)
+        keep = ~timed | near
+        br = refine_buckling_estimate(omega[keep], buckled[keep], duration, tau=tau[keep])
         est = br.estimate
         c_tau = None
-        if n_b >= 2:
-            w, t = omega[timed], tau[timed]
+        if int(near.sum()) >= 2:
+            w, t = omega[near], tau[near]
             c_tau = float(np.median(t * (w - est))) if est is not None else None
         if est is None or not br.consistent:
             est = float(omega[buckled].min()) * 0.97
@@ -159,7 +167,7 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
         # Below the slowest buckled run and above the fastest unbuckled one first.
         new = _fresh(est + offsets, omega, lo, hi, sep)
         return OmegaDecision(tuple(new), not new, omega_b=est, n_buckled=n_b,
-                             note=f"{n_b} buckled run(s), no Eq. S6 fit yet: {br.note}")
+                             note=f"{n_b} buckled run(s), no usable Eq. S6 fit yet: {br.note}")
 
     wb, ci = fit.omega_b, fit.omega_b_ci95
     rel = ci / wb if wb > 0 else math.inf

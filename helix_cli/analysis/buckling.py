@@ -10,7 +10,7 @@ protocol), Fig. 5b (F_M, the stars), Sec. S1.1 (uncertainty). See docs/analysis.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import optimize, stats
@@ -220,6 +220,45 @@ def fit_buckling_times(omega, tau, sigma=None, absolute_sigma: bool = False,
         residuals=residuals, n=n, covariance=cov, dof=dof, omega=omega, tau=tau,
         flags=tuple(flags),
     )
+
+
+FIT_WINDOW = 2.0   # Eq. S6 is fitted to runs with omega <= FIT_WINDOW * omega_b
+
+
+def fit_near_threshold(omega, tau, window: float = FIT_WINDOW, relative: bool = False,
+                       max_iter: int = 10) -> tuple[BucklingFit, np.ndarray]:
+    """Eq. S6 fitted to the buckled runs near the threshold, omega <= window * omega_b.
+
+    Eq. S6 describes tau close to omega_b. Far above it the buckling time approaches the
+    time of the transient instead (the Fig. 8 runs at 5-20 omega_b buckle later than Eq. S6
+    predicts, some even later than slower runs), and a least-squares fit in tau is then
+    dominated by those short, misfit times: it can put omega_b below zero. Start from
+    omega <= window * min(omega) (a superset, since omega_b < min(omega)), fit, keep
+    omega <= window * omega_b of that fit, refit, until the set no longer changes.
+
+    omega, tau: shape (n,) [rad/s], [s]. Returns (fit, mask (n,) of the runs used); the fit's
+    flags say how many runs were left out. Raises ValueError (as fit_buckling_times) when
+    fewer than 3 runs lie within window x min(omega).
+    """
+    omega = np.asarray(omega, dtype=float).ravel()
+    tau = np.asarray(tau, dtype=float).ravel()
+    if not window > 1.0:
+        raise ValueError(f"window must be > 1, got {window}")
+    mask = omega <= window * omega.min() if omega.size else np.zeros(0, bool)
+    fit = fit_buckling_times(omega[mask], tau[mask], relative=relative)
+    for _ in range(max_iter):
+        if not fit.omega_b > 0:
+            break
+        new = omega <= window * fit.omega_b
+        if new.sum() < 3 or np.array_equal(new, mask):
+            break
+        mask = new
+        fit = fit_buckling_times(omega[mask], tau[mask], relative=relative)
+    left = int((~mask).sum())
+    if left:
+        fit = replace(fit, flags=fit.flags + (
+            f"{left} run(s) above {window:g} omega_b left out of the Eq. S6 fit",))
+    return fit, mask
 
 
 # --------------------------------------------------------------------------------------------

@@ -11,7 +11,8 @@ Run record keys (missing keys are treated as None):
   buckled (bool), tau [s] (None if not buckled), f_p_mean [N], f_p_std [N],
   inversion_error_mean (mean E of Eq. S5 over the run; NaN/None without inversion),
   omega_b_ramp [rad/s] (ramp runs: `ramp_buckling_velocity` of their h_bar(omega)),
-  duration [s] (optional, for the bracket fallback),
+  duration [s] (optional, for the bracket fallback), stopped (runs.stopped, optional: a
+  'wall_contact' tau in the fit is flagged),
   time_scale [s] = mu l^4/EI and force_scale [N] = EI/l^2 (optional; when every compared
   group has them the shifts are taken on omega_bar and F_bar, Eqs. 21 and F l^2/EI).
 """
@@ -25,7 +26,7 @@ import numpy as np
 from scipy import stats
 
 from helix_cli.analysis.buckling import (
-    fit_buckling_times,
+    fit_near_threshold,
     max_propulsive_force,
     refine_buckling_estimate,
 )
@@ -271,18 +272,18 @@ def _summarize(key: tuple, recs: list[dict], uncertainty: str, fm_method: str,
         w = np.array([_num(r["omega"]) for r in timed])
         t = np.array([_num(r["tau"]) for r in timed])
         try:
-            fit = fit_buckling_times(w, t, relative=relative)
+            fit, used = fit_near_threshold(w, t, relative=relative)
         except ValueError as exc:
             g.flags.append(f"Eq. S6 fit rejected: {exc}")
         else:
             g.omega_b, g.omega_b_ci95, g.omega_b_method = fit.omega_b, fit.omega_b_ci95, "fit"
             g.C_tau, g.C_tau_ci95, g.n_fit = fit.C_tau, fit.C_tau_ci95, fit.n
             fit_sigma = fit.omega_b_sigma
-            runs_for_wb = timed
+            runs_for_wb = [r for r, u in zip(timed, used) if u]
             g.flags.extend(fit.flags)
-            contact = [r for r in timed if r.get("stopped") == "wall_contact"]
+            contact = [r for r in runs_for_wb if r.get("stopped") == "wall_contact"]
             if contact:
-                g.flags.append(f"tau of {len(contact)} of {len(timed)} fitted runs is the "
+                g.flags.append(f"tau of {len(contact)} of {len(runs_for_wb)} fitted runs is the "
                                "wall-contact time (the rod touched the wall before h_bar "
                                "reached the threshold): omega_b is biased low")
     if g.omega_b is None and g.omega_b_ramp is not None:
@@ -373,8 +374,8 @@ def summarize_groups(records, uncertainty: str = "inversion", fm_method: str = "
                      ndigits: int = 9) -> list[GroupSummary]:
     """One GroupSummary per (geometry, D_bar) group of run records (see the module docstring).
 
-    omega_b: Eq. S6 fit of the buckled non-ramp runs with a tau (>= 3 of them; `relative`
-    weights by tau), else the mean ramp threshold, else the bracket between the slowest
+    omega_b: Eq. S6 fit of the buckled non-ramp runs with a tau near the threshold
+    (`fit_near_threshold`: omega <= 2 omega_b, >= 3 of them; `relative` weights by tau), else the mean ramp threshold, else the bracket between the slowest
     buckled and the fastest unbuckled constant run. F_M: `max_propulsive_force` on the
     unbuckled non-ramp runs with omega < omega_b; fm_method picks which of the two
     definitions is F_M (both are stored).
