@@ -563,6 +563,9 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
     plans = build_experiment(exp)
     existing = repo.get_experiment(exp.name)
     if opts.dry_run:
+        ad = AdaptiveRounds(exp)
+        if ad.points and existing is not None:
+            plans = build_experiment(exp, ad.seed(repo, existing.id))
         planned = plan_runs(repo, existing.id if existing else None, plans, opts)
         return RunReport(existing.id if existing else None, planned)
     stale = mark_stale(repo)
@@ -577,6 +580,8 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
     coord = _Coordinator(repo, opts, log, progress, on_data)
     coord.repo_experiment_id = exp_id
     adaptive = AdaptiveRounds(exp)
+    if adaptive.points:
+        plans = build_experiment(exp, adaptive.seed(repo, exp_id))
     fresh: set[str] = set()
     reported: set[str] = set()
     try:
@@ -616,8 +621,11 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
 # ------------------------------------------------------------------- adaptive omega
 class AdaptiveRounds:
     """The omega sets of the adaptive buckling_time points of an experiment, one round at a
-    time (helix_cli.analysis.adaptive decides from the point's completed runs in the
-    database, so a rerun after an interruption makes the same choices and resumes)."""
+    time. Each decision (helix_cli.analysis.adaptive) uses every completed run of the point
+    in the database whose physics is the point's (same run_key at its omega), whichever
+    invocation ran it; the round number continues from the largest stored one. So a rerun
+    after an interruption makes the choices the interrupted one would have made, and a rerun
+    with a larger max_rounds or a smaller target continues where the last one stopped."""
 
     def __init__(self, exp: ResolvedExperiment):
         self.exp = exp
@@ -628,6 +636,36 @@ class AdaptiveRounds:
                        if pt.params["protocol"]["kind"] == "buckling_time"
                        and pt.params["protocol"].get("adaptive")]
         self.open = {pt.index for pt in self.points}
+
+    @staticmethod
+    def _stored_runs(pt, current: dict[str, Run]) -> list[tuple[float, int, Run]]:
+        """(omega [rad/s], round, row) of the point's stored runs with its current physics."""
+        out = []
+        for r in current.values():
+            if (r.point_index != pt.index or (r.coords or {}) != dict(pt.coords)
+                    or r.omega is None or (r.params or {}).get("protocol", {}).get("kind")
+                    != "buckling_time"):
+                continue
+            rnd = int(r.params["protocol"].get("round") or 0)
+            if build_point(pt, [(r.omega, rnd)])[0].run_key == r.run_key:
+                out.append((r.omega, rnd, r))
+        return out
+
+    def seed(self, repo: Repository, exp_id: int | None) -> OmegaPlan:
+        """Round 0 of this invocation: the file's set plus every stored run of the point (any
+        status), so that unfinished runs of an interrupted invocation are resumed before
+        the next decision is taken."""
+        if exp_id is None:
+            return self.omega_plan
+        current = repo.current_runs(exp_id)
+        for pt in self.points:
+            plan = [(w, 0) for w in initial_omegas(pt.params["protocol"])]
+            known = {w for w, _ in plan}
+            extra = sorted((k, w) for w, k, _ in self._stored_runs(pt, current)
+                           if w not in known)
+            if extra:
+                self.omega_plan[pt.index] = plan + [(w, k) for k, w in extra]
+        return self.omega_plan
 
     def advance(self, repo: Repository, exp_id: int, log) -> bool:
         """Decide the next round; True when some point has new omega values."""
@@ -641,38 +679,41 @@ class AdaptiveRounds:
                 continue
             proto = pt.params["protocol"]
             ad = proto["adaptive"]
+            sc = pt.scales
+            where = ", ".join(f"{k}={v!r}" for k, v in pt.coords.items()) or "(single point)"
             chosen = self.omega_plan.get(pt.index) or [(w, 0) for w in initial_omegas(proto)]
-            plans = build_point(pt, chosen)
-            rows = [current.get(p.run_key) for p in plans]
+            mine = [current.get(p.run_key) for p in build_point(pt, chosen)]
             if any(r is None or r.status in ("pending", "running", "interrupted")
-                   for r in rows):
+                   for r in mine):
                 self.open.discard(pt.index)
                 self.notes[pt.index] = "not all runs of the last round finished: stopped"
-                log(f"adaptive [{plans[0].label().rsplit(', omega_bar', 1)[0]}]: "
-                    f"{self.notes[pt.index]}")
+                log(f"adaptive [{where}]: {self.notes[pt.index]}")
                 continue
-            done = [(p, r) for p, r in zip(plans, rows) if r.status == "completed"]
+            stored = self._stored_runs(pt, current)
+            done = [(w, r) for w, _, r in stored if r.status == "completed"]
             results = repo.results_for([r.id for _, r in done])
             omega, buckled, tau = [], [], []
-            for p, r in done:
+            for w, r in done:
                 res = results.get(r.id)
                 if res is None:
                     continue
-                omega.append(p.spec.omega.omega_start)
+                omega.append(w)
                 buckled.append(bool(res.buckled))
                 tau.append(res.tau)
+            failed = [w for w, _, r in stored if r.status == "failed"]
+            rnd = 1 + max([k for _, k, _ in stored] + [k for _, k in chosen])
             settings = AdaptiveSettings(target_ci=ad["target_ci"], per_round=ad["per_round"],
                                         max_rounds=ad["max_rounds"], below=tuple(ad["below"]))
             dec = next_omegas(omega, buckled, tau, proto["duration"],
-                              (ad["omega_min"], ad["omega_max"]), settings, self.round)
-            where = ", ".join(f"{k}={v!r}" for k, v in pt.coords.items()) or "(single point)"
-            sc = pt.scales
-            msg = f"adaptive round {self.round} [{where}]: {dec.note}"
+                              (ad["omega_min"], ad["omega_max"]), settings, rnd, avoid=failed)
+            msg = f"adaptive round {rnd} [{where}]: {dec.note}"
             if dec.omega_b is not None:
                 msg += f" (omega_bar_b ~ {sc.omega_bar(dec.omega_b):.5g})"
             if dec.new:
                 msg += "; omega_bar += " + ", ".join(f"{sc.omega_bar(w):.5g}" for w in dec.new)
-                self.omega_plan[pt.index] = chosen + [(w, self.round) for w in dec.new]
+                known = {w for w, _ in chosen}
+                plan = list(chosen) + [(w, k) for w, k, _ in stored if w not in known]
+                self.omega_plan[pt.index] = plan + [(w, rnd) for w in dec.new]
                 changed = True
             if dec.done or not dec.new:
                 self.open.discard(pt.index)

@@ -116,3 +116,27 @@ def test_list_is_not_refined_unless_asked(repo, fake_solver):
     run(off, repo)
     n_off = len([r for r, _ in repo.list_runs(experiment="tiny-off")])
     assert n_off == 4, f"adaptive disabled: {n_off} runs, want the range's 4"
+
+
+def test_rerun_with_more_rounds_continues_from_the_stored_runs(repo, fake_solver, monkeypatch):
+    short = ADAPTIVE.replace("per_round: 3}", "per_round: 3, max_rounds: 1}")
+    run(short, repo)
+    first = {r.run_key for r in completed(repo)}
+    assert max(r.params["protocol"]["round"] for r in completed(repo)) == 1
+    calls = []
+    monkeypatch.setattr(simulation, "simulate",
+                        lambda spec, sink: calls.append(spec.omega.omega_start)
+                        or fake_solver.simulate(spec, sink))
+    logs = []
+    rep = run(ADAPTIVE, repo, logs)
+    assert rep.exit_code == 0 and calls, "the longer rerun must add runs"
+    runs = completed(repo)
+    assert first <= {r.run_key for r in runs}, "the first invocation's runs are kept"
+    assert len(calls) == len(runs) - len(first), "no run of the first invocation is redone"
+    assert any(m.startswith("adaptive round 2") for m in logs), \
+        f"rounds continue from the stored ones: {logs}"
+    res = {r.id: repo.result(r.id) for r in runs}
+    w = np.array([r.omega_bar for r in runs if res[r.id].buckled])
+    t = np.array([res[r.id].tau_bar for r in runs if res[r.id].buckled])
+    fit = fit_buckling_times(w, t)
+    assert fit.omega_b_ci95 / fit.omega_b <= 0.005, fit

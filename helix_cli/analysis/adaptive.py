@@ -104,20 +104,22 @@ def _below_runs(omega_b: float, omega, buckled, settings: AdaptiveSettings) -> l
 
 def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, float],
                 settings: AdaptiveSettings = AdaptiveSettings(),
-                round_index: int = 1) -> OmegaDecision:
+                round_index: int = 1, avoid=()) -> OmegaDecision:
     """The next omega values of one configuration.
 
     omega: omega of the completed runs, shape (n,) [rad/s]; buckled: shape (n,) bool (a run
     that stopped on wall contact counts as buckled, as in the group summary); tau: buckling
     times [s] (NaN or None where unbuckled); duration: the runs' length [s]; omega_range:
     (min, max) [rad/s] the search may use; round_index: 1 for the first refinement round
-    (after the initial grid); past settings.max_rounds the decision is `done`.
+    (after the initial grid); past settings.max_rounds the decision is `done`; avoid: omega
+    values not to propose again (e.g. of failed runs) [rad/s].
     """
     omega = np.asarray(omega, dtype=float).ravel()
     buckled = np.asarray(buckled, dtype=bool).ravel()
     tau = np.array([np.nan if v is None else v for v in np.ravel(tau)], dtype=float)
     lo, hi = (float(v) for v in omega_range)
     sep, n_new = settings.min_separation, settings.per_round
+    taken = list(omega) + [float(w) for w in avoid]
     if omega.size == 0:
         return OmegaDecision((), True, note="no completed runs to refine from")
     if round_index > settings.max_rounds:
@@ -130,7 +132,7 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
         if top >= hi * (1 - sep):
             return OmegaDecision((), True, note=f"no run buckled up to the top of the range "
                                  f"({hi:.6g} rad/s): omega_b lies above it")
-        new = _fresh(np.geomspace(top, hi, n_new + 1)[1:], omega, lo, hi, sep)
+        new = _fresh(np.geomspace(top, hi, n_new + 1)[1:], taken, lo, hi, sep)
         return OmegaDecision(tuple(new), False, note="no run buckled: towards the range top")
 
     # Eq. S6 holds near the threshold only (fit_near_threshold): runs far above the slowest
@@ -165,7 +167,7 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
         else:
             offsets = est * np.geomspace(0.03, 0.3, n_new)
         # Below the slowest buckled run and above the fastest unbuckled one first.
-        new = _fresh(est + offsets, omega, lo, hi, sep)
+        new = _fresh(est + offsets, taken, lo, hi, sep)
         return OmegaDecision(tuple(new), not new, omega_b=est, n_buckled=n_b,
                              note=f"{n_b} buckled run(s), no usable Eq. S6 fit yet: {br.note}")
 
@@ -173,15 +175,15 @@ def next_omegas(omega, buckled, tau, duration: float, omega_range: tuple[float, 
     rel = ci / wb if wb > 0 else math.inf
     below = _below_runs(wb, omega, buckled, settings) if rel <= settings.below_after else []
     if rel <= settings.target_ci and n_b >= settings.min_buckled:
-        new = _fresh(below, omega, lo, hi, sep)
+        new = _fresh(below, taken, lo, hi, sep)
         note = (f"omega_b = {wb:.6g} +- {ci:.3g} rad/s ({100 * rel:.2f} %) <= target "
                 f"{100 * settings.target_ci:.2f} %")
         note += "; adding the F_M runs below omega_b" if new else "; done"
         return OmegaDecision(tuple(new), not new, wb, ci, rel, note, n_b)
     offsets = fit.C_tau / (duration * np.geomspace(0.75, 0.15, n_new))
-    new = _fresh(list(wb + offsets) + below, omega, lo, hi, sep)
+    new = _fresh(list(wb + offsets) + below, taken, lo, hi, sep)
     if not new:
-        new = _fresh(wb + 0.5 * offsets, omega, lo, hi, sep)
+        new = _fresh(wb + 0.5 * offsets, taken, lo, hi, sep)
     why = (f"> target {100 * settings.target_ci:.2f} %" if rel > settings.target_ci else
            f"but only {n_b} < {settings.min_buckled} buckled runs")
     note = f"omega_b = {wb:.6g} +- {ci:.3g} rad/s ({100 * rel:.2f} %) {why}: {len(new)} more"
