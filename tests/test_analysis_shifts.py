@@ -152,6 +152,11 @@ def test_wall_contact_taus_are_flagged():
         r["stopped"] = "wall_contact"
     flags = summarize_groups(recs)[0].flags
     assert any("tau of 2 of 6 fitted runs is the wall-contact time" in f for f in flags), flags
+    for r in recs[:4]:
+        r["stopped"] = "wall_contact"
+    g = summarize_groups(recs)[0]
+    assert g.omega_b is None and g.omega_b_method == "contact-limited", (g.omega_b, g.flags)
+    assert any("contact-limited" in f for f in g.flags), g.flags
 
 
 def test_missing_reference_and_fallbacks():

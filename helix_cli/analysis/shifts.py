@@ -196,7 +196,8 @@ class GroupSummary:
 
     omega_b [rad/s] by omega_b_method: 'fit' (Eq. S6 on tau, >= 3 buckled runs), 'ramp' (mean
     of omega_b_ramp), 'bracket' (buckled vs unbuckled runs: the middle, half-width as
-    omega_b_ci95) or None. omega_b_sigma / F_M_sigma: the uncertainty used for the shifts
+    omega_b_ci95), 'contact-limited' (omega_b None: most fitted tau are wall-contact times)
+    or None. omega_b_sigma / F_M_sigma: the uncertainty used for the shifts
     (see `summarize_groups`). F_M [N] at F_M_omega [rad/s] by the 'last_below' or
     'extrapolate' method (both are stored). flags: why something is missing or doubtful.
     """
@@ -286,6 +287,15 @@ def _summarize(key: tuple, recs: list[dict], uncertainty: str, fm_method: str,
                 g.flags.append(f"tau of {len(contact)} of {len(runs_for_wb)} fitted runs is the "
                                "wall-contact time (the rod touched the wall before h_bar "
                                "reached the threshold): omega_b is biased low")
+            if 2 * len(contact) > len(runs_for_wb):
+                # Mostly contact times: Eq. S6 then fits when the rod reaches the wall, not
+                # when it buckles; without a contact model there is no omega_b to report.
+                g.flags.append("omega_b not determined: contact-limited (most fitted tau are "
+                               "wall-contact times)")
+                g.flags.append("F_M not determined: no omega_b")
+                g.omega_b = g.omega_b_ci95 = g.C_tau = g.C_tau_ci95 = None
+                g.omega_b_method, g.n_fit = "contact-limited", len(runs_for_wb)
+                return g
     if g.omega_b is None and g.omega_b_ramp is not None:
         g.omega_b, g.omega_b_method = g.omega_b_ramp, "ramp"
         runs_for_wb = [r for r in recs if _num(r.get("omega_b_ramp")) is not None]
