@@ -125,7 +125,11 @@ def figure_5(data: ReportData, experiments: list[str], out_dir: Path,
                                                  "n_runs")})
         for f in g.flags:
             res.notes.append(f"D_bar = {fmt_dbar(g.wall_distance_ratio)}: {f}")
-        if wb_bar is None:
+        if wb_bar is None and g.omega_b_method == "contact-limited":
+            res.missing.append(f"D_bar = {fmt_dbar(g.wall_distance_ratio)}: omega_b not "
+                               "determined: contact-limited (the rod reaches the wall before "
+                               "it buckles in most runs; helix has no contact model)")
+        elif wb_bar is None:
             res.missing.append(f"D_bar = {fmt_dbar(g.wall_distance_ratio)}: omega_b not "
                                "determined (needs >= 3 runs that buckled, or buckled and "
                                "unbuckled runs to bracket it)")
