@@ -26,7 +26,7 @@ wall: {distance_ratio: 0.2}
 protocol:
   kind: buckling_time
   omega_bar_range: {min: 80, max: 2000, count: 5, spacing: geometric}
-  adaptive: {target_ci: 0.01, per_round: 4, max_rounds: 5, below: [0.02, 0.05]}
+  adaptive: {target_ci: 0.01, per_round: 4, max_rounds: 6, below: [0.02, 0.05]}
   threshold: 0.9
   duration_bar: 1.0
 numerics: {nodes: auto, dt: auto, coupling: implicit, hydrodynamics: lsbt}
