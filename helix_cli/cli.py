@@ -211,6 +211,16 @@ def run(experiment: Path = typer.Argument(..., help="Experiment file (YAML)."),
                          "after these runs (protocol.adaptive): the plan shows round 0 only",
                          markup=False)
         raise typer.Exit(0)
+    if report.experiment_id is not None and not report.interrupted_by_user:
+        from helix_cli.report.data import open_report_data
+        from helix_cli.report.groups import store_group_results
+        try:
+            groups = store_group_results(open_report_data(db), exp.name)
+            log(f"group_results: {len(groups)} group(s) of '{exp.name}' recomputed "
+                "(`helix groups` shows them)")
+        except Exception as exc:  # noqa: BLE001 - derived data: report, keep the runs' status
+            err.print(f"warning: group_results of '{exp.name}' not updated: {exc}",
+                      markup=False)
     out = _out()
     n_skip = sum(p.action == "skip-completed" for p in report.planned)
     out.print(f"{exp.name}: {report.count('completed')} completed, {report.count('failed')} "
@@ -251,6 +261,52 @@ def runs(db: Optional[str] = typer.Option(None, "--db", help=DB_HELP),
                   _g(r.wall_distance_ratio) if r.wall_distance_ratio is not None else "none",
                   _g(r.pitch_ratio), _g(r.radius_ratio), _g(r.n_samples), _g(r.wall_seconds, 3),
                   _g(res.buckled) if res else "-", _g(res.tau_bar) if res else "-", msg)
+    _out().print(t)
+
+
+# --------------------------------------------------------------------------- groups
+@app.command()
+def groups(db: Optional[str] = typer.Option(None, "--db", help=DB_HELP),
+           experiment: Optional[str] = typer.Option(None, "--experiment", "-e",
+                                                    help="Only this experiment (name)."),
+           refresh: bool = typer.Option(False, "--refresh",
+                                        help="Recompute from the stored runs first.")):
+    """Per-group omega_b, C_tau and F_M (table group_results): one row per geometry and
+    D_bar of each experiment, as the figures compute them."""
+    from sqlalchemy import select
+    from sqlalchemy.orm import Session
+
+    from helix_cli.report.data import open_report_data
+    from helix_cli.report.groups import store_group_results
+    from helix_cli.store.models import Experiment, GroupResult
+    repo = _repo(db, create=True if refresh else False)
+    names = [e.name for e in repo.list_experiments()]
+    if experiment is not None and experiment not in names:
+        raise _fail(f"--experiment {experiment!r}: no such experiment (have: "
+                    f"{', '.join(names) or 'none'})", 2)
+    chosen = [experiment] if experiment else names
+    if refresh:
+        data = open_report_data(db)
+        for name in chosen:
+            store_group_results(data, name)
+    t = Table(title="group_results")
+    for c in ("experiment", "lambda/l", "r_h/l", "D_bar", "runs", "omega_bar_b", "ci95 %",
+              "method", "C_tau", "F_M_bar", "at omega_bar", "flags"):
+        t.add_column(c, overflow="fold")
+    with Session(repo.engine) as s:
+        rows = s.execute(select(GroupResult, Experiment.name).join(Experiment)
+                         .where(Experiment.name.in_(chosen))
+                         .order_by(Experiment.name, GroupResult.pitch_ratio,
+                                   GroupResult.radius_ratio,
+                                   GroupResult.wall_distance_ratio.is_(None),
+                                   GroupResult.wall_distance_ratio)).all()
+    for g, name in rows:
+        rel = (100 * g.omega_b_ci95 / g.omega_b if g.omega_b and g.omega_b_ci95 is not None
+               else None)
+        _add(t, name, _g(g.pitch_ratio), _g(g.radius_ratio),
+             "inf" if g.wall_distance_ratio is None else _g(g.wall_distance_ratio),
+             str(g.n_runs), _g(g.omega_bar_b, 5), _g(rel, 2), g.omega_b_method or "-",
+             _g(g.C_tau), _g(g.F_M_bar), _g(g.F_M_omega_bar, 5), str(len(g.flags or [])))
     _out().print(t)
 
 

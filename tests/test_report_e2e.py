@@ -58,3 +58,27 @@ def test_reduced_fig3_through_runner_and_report(repo, db_url, tmp_path):
     wall = [num(r["u_bar"]) for r in b if num(r["z_bar"]) == 0.0]
     # no slip on the wall (Eq. 17): round-off of O(top) terms
     assert wall and max(wall) < 1e-9 * top, f"u_bar on the wall {max(wall)} vs max {top}"
+
+
+@pytest.mark.slow
+def test_reduced_fig8_radius_adaptive_through_runner_and_report(repo, db_url, tmp_path):
+    # The automatic omega choice with the real solver: round 0 is 5 geometric values over
+    # omega_bar 80-2000, then up to 2 rounds around each threshold (reduced file: 40 nodes).
+    _run(repo, "fig8-radius")
+    runs = [r for r, _ in repo.list_runs(experiment="fig8-radius-reduced")]
+    rounds = {r.params["protocol"]["round"] for r in runs}
+    assert rounds >= {0, 1}, f"no adaptive round was run: {sorted(rounds)}"
+    res = make_figure("8", db_url, tmp_path, experiments=["fig8-radius-reduced"],
+                      partial=True, quiet=True)
+    assert (tmp_path / "fig8.csv").exists(), res.missing
+    groups = [r for r in read_csv(tmp_path / "fig8.csv") if r.get("omega_bar_b")]
+    assert {num(r["radius_ratio"]) for r in groups} == {0.08}, groups
+    for g in groups:
+        # each threshold determined by the Eq. S6 fit, bracketed by the stored runs
+        assert g["omega_b_method"] == "fit", g
+        wb = num(g["omega_bar_b"])
+        mine = [r for r in runs if r.status == "completed"
+                and (r.wall_distance_ratio is None) == (g["D_bar"] in ("", "inf"))]
+        below = [r.omega_bar for r in mine if not repo.result(r.id).buckled]
+        above = [r.omega_bar for r in mine if repo.result(r.id).buckled]
+        assert max(below) < max(above) and min(above) > 0.5 * wb, (wb, below, above)

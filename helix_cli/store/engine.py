@@ -68,4 +68,8 @@ def make_engine(db: str | None = None, create: bool = True) -> Engine:
             if have is None:
                 conn.execute(Meta.__table__.insert().values(key="schema_version",
                                                             value=str(SCHEMA_VERSION)))
+            elif int(have[0]) < SCHEMA_VERSION:
+                # Versions so far only add tables, which create_all has just made.
+                conn.execute(Meta.__table__.update().where(Meta.key == "schema_version")
+                             .values(value=str(SCHEMA_VERSION)))
     return engine

@@ -13,7 +13,7 @@ from sqlalchemy import (JSON, Boolean, DateTime, Float, ForeignKey, Index, Integ
                         LargeBinary, String, Text, UniqueConstraint)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2   # 2: group_results
 RUN_STATUSES = ("pending", "running", "completed", "failed", "interrupted")
 
 
@@ -180,6 +180,43 @@ class RunResult(Base):
     computed_at: Mapped[_dt.datetime] = mapped_column(DateTime, default=utcnow)
 
     run: Mapped[Run] = relationship(back_populates="result")
+
+
+class GroupResult(Base):
+    """Per-group derived quantities of one experiment: omega_b (Eq. S6 fit), C_tau and F_M of
+    the runs with the same geometry and D_bar (helix_cli.analysis.shifts.summarize_groups).
+    Derived from the stored runs and replaced as a whole for the experiment whenever they
+    are recomputed (helix_cli.report.groups.store_group_results, after every `helix run`)."""
+
+    __tablename__ = "group_results"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[int] = mapped_column(
+        ForeignKey("experiments.id", ondelete="CASCADE"), nullable=False, index=True)
+    pitch_ratio: Mapped[float | None] = mapped_column(Float)
+    radius_ratio: Mapped[float | None] = mapped_column(Float)
+    wall_distance_ratio: Mapped[float | None] = mapped_column(Float)   # NULL = no wall
+    n_runs: Mapped[int] = mapped_column(Integer, nullable=False)
+    run_ids: Mapped[list | None] = mapped_column(JSON)
+    omega_b: Mapped[float | None] = mapped_column(Float)               # rad/s
+    omega_b_ci95: Mapped[float | None] = mapped_column(Float)
+    omega_b_sigma: Mapped[float | None] = mapped_column(Float)
+    omega_b_method: Mapped[str | None] = mapped_column(String(32))
+    omega_bar_b: Mapped[float | None] = mapped_column(Float)
+    omega_bar_b_ci95: Mapped[float | None] = mapped_column(Float)
+    C_tau: Mapped[float | None] = mapped_column(Float)                 # rad
+    C_tau_ci95: Mapped[float | None] = mapped_column(Float)
+    n_fit: Mapped[int] = mapped_column(Integer, nullable=False, default=0)
+    F_M: Mapped[float | None] = mapped_column(Float)                   # N
+    F_M_sigma: Mapped[float | None] = mapped_column(Float)
+    F_M_bar: Mapped[float | None] = mapped_column(Float)
+    F_M_omega: Mapped[float | None] = mapped_column(Float)             # rad/s
+    F_M_omega_bar: Mapped[float | None] = mapped_column(Float)
+    F_M_method: Mapped[str | None] = mapped_column(String(32))
+    F_M_extrapolated: Mapped[float | None] = mapped_column(Float)
+    inversion_error_mean: Mapped[float | None] = mapped_column(Float)
+    flags: Mapped[list | None] = mapped_column(JSON)
+    computed_at: Mapped[_dt.datetime] = mapped_column(DateTime, default=utcnow)
 
 
 class Meta(Base):
