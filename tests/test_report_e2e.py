@@ -82,3 +82,19 @@ def test_reduced_fig8_radius_adaptive_through_runner_and_report(repo, db_url, tm
         below = [r.omega_bar for r in mine if not repo.result(r.id).buckled]
         above = [r.omega_bar for r in mine if repo.result(r.id).buckled]
         assert max(below) < max(above) and min(above) > 0.5 * wb, (wb, below, above)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, figure, experiment", [
+    ("fig5", "5", "fig5-reduced"), ("fig6", "6", "fig6-reduced"), ("fig7", "7", "fig7-reduced"),
+    ("fig8", "8", "fig8-reduced"), ("figS5", "S5", "figS5-reduced")])
+def test_reduced_file_through_runner_and_report(repo, db_url, tmp_path, name, figure,
+                                                experiment):
+    # Every reduced variant runs with the real solver and gives its figure from the database.
+    _run(repo, name)
+    res = make_figure(figure, db_url, tmp_path, experiments=[experiment], partial=True,
+                      quiet=True)
+    for ext in ("png", "svg", "csv"):
+        assert (tmp_path / f"fig{figure}.{ext}").exists(), (figure, ext, res.missing)
+    rows = read_csv(tmp_path / f"fig{figure}.csv")
+    assert rows, f"fig{figure}.csv is empty"
