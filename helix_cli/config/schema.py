@@ -75,7 +75,9 @@ class FluidConfig(_Strict):
 
     viscosity: PositiveFloat = Field(description="mu [Pa s]")
     density: PositiveFloat = Field(description="rho_m [kg/m^3] (buoyancy)")
-    gravity: NonNegFloat = Field(9.81, description="g [m/s^2], acting along -z")
+    gravity: NonNegFloat = Field(
+        9.81, description="g [m/s^2]; the net weight acts along +x, the helix axis, away "
+                          "from the clamp (the rod hangs from the motor, Sec. III)")
 
 
 class WallConfig(_Strict):
