@@ -50,29 +50,6 @@ def _pb_solve_rows(c, b, start):
 
 
 @njit(cache=True, error_model="numpy")
-def _pb_solve_dense(c, b):
-    """Solve (U^T U) X = B in place, B (n, k) C-ordered, all columns dense."""
-    ku = c.shape[0] - 1
-    n, k = b.shape
-    for j in range(n):
-        for i in range(max(0, j - ku), j):
-            u = c[ku + i - j, j]
-            for r in range(k):
-                b[j, r] -= u * b[i, r]
-        d = 1.0 / c[ku, j]
-        for r in range(k):
-            b[j, r] *= d
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, min(n - 1, i + ku) + 1):
-            u = c[ku + i - j, j]
-            for r in range(k):
-                b[i, r] -= u * b[j, r]
-        d = 1.0 / c[ku, i]
-        for r in range(k):
-            b[i, r] *= d
-
-
-@njit(cache=True, error_model="numpy")
 def _first_nonzero_rows(b, start):
     n, k = b.shape
     for r in range(k):
@@ -97,12 +74,10 @@ def pb_solve(c: np.ndarray, b: np.ndarray, sparse: bool = False) -> np.ndarray:
     columns start at increasing rows, as the drag factor's do)."""
     x = np.array(b, dtype=float, order="C", copy=True)
     x2 = x.reshape(x.shape[0], -1)
+    start = np.zeros(x2.shape[1], dtype=np.int64)     # dense: every column from row 0
     if sparse:
-        start = np.empty(x2.shape[1], dtype=np.int64)
         _first_nonzero_rows(x2, start)
-        _pb_solve_rows(c, x2, start)
-    else:
-        _pb_solve_dense(c, x2)
+    _pb_solve_rows(c, x2, start)
     return x
 
 

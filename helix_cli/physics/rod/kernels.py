@@ -71,6 +71,20 @@ _MAP_SGN = np.array([[-1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0], [1.0, 0.0],
 
 # --- kinematics -------------------------------------------------------------------------------
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _transport(a0, a1, a2, b0, b1, b2, u0, u1, u2):
+    """Parallel transport of u from unit tangent a to unit tangent b (frames.parallel_transport):
+    rotation about a x b by the angle between them, in the closed form without trigonometry."""
+    c0 = a1 * b2 - a2 * b1
+    c1 = a2 * b0 - a0 * b2
+    c2 = a0 * b1 - a1 * b0
+    cs = a0 * b0 + a1 * b1 + a2 * b2
+    cu = (c0 * u0 + c1 * u1 + c2 * u2) / (1.0 + cs)
+    return (cs * u0 + (c1 * u2 - c2 * u1) + c0 * cu,
+            cs * u1 + (c2 * u0 - c0 * u2) + c1 * cu,
+            cs * u2 + (c0 * u1 - c1 * u0) + c2 * cu)
+
+
 @njit(cache=True, error_model="numpy")
 def _kinematics(x, theta, d1_src, t_src, rt_src, e, length, t, d1, d2, m1, m2, kb, kappa,
                 rt, twist):
@@ -88,14 +102,7 @@ def _kinematics(x, theta, d1_src, t_src, rt_src, e, length, t, d1, d2, m1, m2, k
         # time-parallel transport of d1 from the source tangent a to b (frames.parallel_transport)
         a0, a1, a2 = t_src[j, 0], t_src[j, 1], t_src[j, 2]
         u0, u1, u2 = d1_src[j, 0], d1_src[j, 1], d1_src[j, 2]
-        c0 = a1 * b2 - a2 * b1
-        c1 = a2 * b0 - a0 * b2
-        c2 = a0 * b1 - a1 * b0
-        cs = a0 * b0 + a1 * b1 + a2 * b2
-        cu = (c0 * u0 + c1 * u1 + c2 * u2) / (1.0 + cs)
-        v0 = cs * u0 + (c1 * u2 - c2 * u1) + c0 * cu
-        v1 = cs * u1 + (c2 * u0 - c0 * u2) + c1 * cu
-        v2 = cs * u2 + (c0 * u1 - c1 * u0) + c2 * cu
+        v0, v1, v2 = _transport(a0, a1, a2, b0, b1, b2, u0, u1, u2)
         p = v0 * b0 + v1 * b1 + v2 * b2                  # remove drift from orthogonality
         v0 -= p * b0
         v1 -= p * b1
@@ -135,14 +142,7 @@ def _kinematics(x, theta, d1_src, t_src, rt_src, e, length, t, d1, d2, m1, m2, k
         a0, a1, a2 = t[i, 0], t[i, 1], t[i, 2]
         b0, b1, b2 = t[i + 1, 0], t[i + 1, 1], t[i + 1, 2]
         u0, u1, u2 = d1[i, 0], d1[i, 1], d1[i, 2]
-        c0 = a1 * b2 - a2 * b1
-        c1 = a2 * b0 - a0 * b2
-        c2 = a0 * b1 - a1 * b0
-        cs = a0 * b0 + a1 * b1 + a2 * b2
-        cu = (c0 * u0 + c1 * u1 + c2 * u2) / (1.0 + cs)
-        v0 = cs * u0 + (c1 * u2 - c2 * u1) + c0 * cu
-        v1 = cs * u1 + (c2 * u0 - c0 * u2) + c1 * cu
-        v2 = cs * u2 + (c0 * u1 - c1 * u0) + c2 * cu
+        v0, v1, v2 = _transport(a0, a1, a2, b0, b1, b2, u0, u1, u2)
         w0, w1, w2 = d1[i + 1, 0], d1[i + 1, 1], d1[i + 1, 2]
         x0 = v1 * w2 - v2 * w1
         x1 = v2 * w0 - v0 * w2
@@ -163,14 +163,7 @@ def _clamp_angle(q, d1_src, t_src, target, previous):
     b0, b1, b2 = e0 / ln, e1 / ln, e2 / ln
     a0, a1, a2 = t_src[0], t_src[1], t_src[2]
     u0, u1, u2 = d1_src[0], d1_src[1], d1_src[2]
-    c0 = a1 * b2 - a2 * b1
-    c1 = a2 * b0 - a0 * b2
-    c2 = a0 * b1 - a1 * b0
-    cs = a0 * b0 + a1 * b1 + a2 * b2
-    cu = (c0 * u0 + c1 * u1 + c2 * u2) / (1.0 + cs)
-    v0 = cs * u0 + (c1 * u2 - c2 * u1) + c0 * cu
-    v1 = cs * u1 + (c2 * u0 - c0 * u2) + c1 * cu
-    v2 = cs * u2 + (c0 * u1 - c1 * u0) + c2 * cu
+    v0, v1, v2 = _transport(a0, a1, a2, b0, b1, b2, u0, u1, u2)
     nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     v0, v1, v2 = v0 / nv, v1 / nv, v2 / nv
     w0, w1, w2 = target[0], target[1], target[2]
