@@ -584,6 +584,7 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
         plans = build_experiment(exp, adaptive.seed(repo, exp_id))
     fresh: set[str] = set()
     reported: set[str] = set()
+    first = True
     try:
         while True:
             planned = plan_runs(repo, exp_id, plans, opts, fresh)
@@ -592,7 +593,8 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
             reported.update(p.plan.run_key for p in new)
             report.planned.extend(new)
             if on_plan:
-                on_plan(new) if adaptive.round == 0 else on_plan(new, round=adaptive.round)
+                rnd = max((p.plan.params["protocol"].get("round") or 0 for p in new), default=0)
+                on_plan(new) if first else on_plan(new, round=rnd)
             for p in new:
                 if p.run_id is not None:
                     coord.labels[p.run_id] = p.plan.label()
@@ -604,6 +606,7 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
                 else:
                     _run_pool(coord, todo)
             fresh.update(p.plan.run_key for p in todo)
+            first = False
             if not adaptive.advance(repo, exp_id, log):
                 break
             plans = build_experiment(exp, adaptive.omega_plan)
@@ -629,7 +632,6 @@ class AdaptiveRounds:
 
     def __init__(self, exp: ResolvedExperiment):
         self.exp = exp
-        self.round = 0
         self.omega_plan: OmegaPlan = {}
         self.notes: dict[int, str] = {}
         self.points = [pt for pt in exp.points
@@ -671,7 +673,6 @@ class AdaptiveRounds:
         """Decide the next round; True when some point has new omega values."""
         if not self.open:
             return False
-        self.round += 1
         current = repo.current_runs(exp_id)
         changed = False
         for pt in self.points:
