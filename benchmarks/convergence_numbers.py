@@ -122,9 +122,16 @@ def report_case(case: str, point, nodes: list[int], dt_factors: list[float], cac
     print("|---|---|---|---|---|")
     for n, w, k, dt, load in timing:
         print(f"| {n} | {dt:.4g} | {k} | {w:.1f} | {load:.1f} |")
-    if len(lv) < 2:
+    if len(lv) >= 2:
+        n_table(lv, window)
+    else:
         print("(fewer than 2 levels: no extrapolation)")
-        return
+    if len(dt_factors) > 1:
+        dt_table(case, point, nodes[0], dt_factors, cache, only_table, window)
+    print()
+
+
+def n_table(lv: list[Level], window: tuple[float, float]) -> None:
     est = estimate(lv, window)
     ns = est["n_nodes"]
     edges = [n - 1 for n in ns]
@@ -144,38 +151,40 @@ def report_case(case: str, point, nodes: list[int], dt_factors: list[float], cac
         print(f"| {name} | " + " | ".join(_fmt(v) for v in vals) + f" | {_fmt(e['x_inf'])} | "
               f"{e['order']:.3g} ({e['order_source']}) | {', '.join(ps) or '–'} | "
               + " | ".join(_pct(x) for x in e["level_rel_errors"]) + " |")
-    if len(dt_factors) > 1:
-        n0 = nodes[0]
-        print()
-        print(f"dt study at N = {n0}: X(dt factor) and the relative change against the "
-              f"smallest factor")
-        runs = []
-        for fac in dt_factors:
-            f = cache / f"{case}_N{n0}_dt{fac:g}_T{sc.t_bar(duration):g}.npz"
-            if only_table and not f.exists():
-                continue
-            s = run_level(point, n0, fac, f)
-            runs.append((fac, steady_observables(s, *window, force_scale=sc.force),
-                         float(s["wall"])))
-        print("| observable | " + " | ".join(f"dt x {fac:g}" for fac, _, _ in runs)
-              + " | " + " | ".join(f"rel. diff x {fac:g}" for fac, _, _ in runs[:-1])
-              + " | p in dt |")
-        print("|---" * (2 * len(runs) + 1) + "|")
-        for name in OBSERVABLES:
-            vals = [o[name] for _, o, _ in runs]
-            if None in vals:
-                continue
-            ref = vals[-1]
-            rel = [(v - ref) / abs(ref) if ref else None for v in vals[:-1]]
-            p = None
-            if len(runs) >= 3:
-                # dt levels as "edge counts" 1/factor: the same formula as for N
-                p = observed_order_general(tuple(1.0 / fac for fac, _, _ in runs[-3:]),
-                                           tuple(vals[-3:]))
-            print(f"| {name} | " + " | ".join(_fmt(v) for v in vals) + " | "
-                  + " | ".join(_pct(x) for x in rel) + f" | {_fmt(p, 3)} |")
-        print("wall [s]: " + ", ".join(f"x {fac:g}: {w:.1f}" for fac, _, w in runs))
+
+
+def dt_table(case, point, n0: int, dt_factors: list[float], cache: Path, only_table: bool,
+             window: tuple[float, float]) -> None:
+    sc, duration = point.scales, point.protocol.duration
     print()
+    print(f"dt study at N = {n0}: X(dt factor) and the relative change against the "
+          f"smallest factor")
+    runs = []
+    for fac in dt_factors:
+        f = cache / f"{case}_N{n0}_dt{fac:g}_T{sc.t_bar(duration):g}.npz"
+        if only_table and not f.exists():
+            continue
+        s = run_level(point, n0, fac, f)
+        runs.append((fac, steady_observables(s, *window, force_scale=sc.force),
+                     float(s["wall"])))
+    print("| observable | " + " | ".join(f"dt x {fac:g}" for fac, _, _ in runs)
+          + " | " + " | ".join(f"rel. diff x {fac:g}" for fac, _, _ in runs[:-1])
+          + " | p in dt |")
+    print("|---" * (2 * len(runs) + 1) + "|")
+    for name in OBSERVABLES:
+        vals = [o[name] for _, o, _ in runs]
+        if None in vals:
+            continue
+        ref = vals[-1]
+        rel = [(v - ref) / abs(ref) if ref else None for v in vals[:-1]]
+        p = None
+        if len(runs) >= 3:
+            # dt levels as "edge counts" 1/factor: the same formula as for N
+            p = observed_order_general(tuple(1.0 / fac for fac, _, _ in runs[-3:]),
+                                       tuple(vals[-3:]))
+        print(f"| {name} | " + " | ".join(_fmt(v) for v in vals) + " | "
+              + " | ".join(_pct(x) for x in rel) + f" | {_fmt(p, 3)} |")
+    print("wall [s]: " + ", ".join(f"x {fac:g}: {w:.1f}" for fac, _, w in runs))
 
 
 def main() -> None:

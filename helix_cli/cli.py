@@ -468,6 +468,71 @@ def groups(db: Optional[str] = typer.Option(None, "--db", help=DB_HELP),
     _out().print(t)
 
 
+# --------------------------------------------------------------------- convergence
+@app.command()
+def convergence(db: Optional[str] = typer.Option(None, "--db", help=DB_HELP),
+                experiment: Optional[str] = typer.Option(None, "--experiment", "-e",
+                                                         help="Only this experiment (name)."),
+                fmt: str = typer.Option("table", "--format", "-f", help="table | csv"),
+                out_path: Optional[Path] = typer.Option(None, "--out", "-o",
+                                                        help="Write here instead of stdout."),
+                refresh: bool = typer.Option(False, "--refresh",
+                                             help="Recompute from the stored runs first.")):
+    """Richardson estimates of converged steady observables (numerics.richardson).
+
+    One row per convergence set (runs that differ only in N) and observable: the value at the
+    finest N, the extrapolated X_inf, the error |X_fine - X_inf| and the order p used
+    (run_results.extra['richardson'], docs/analysis.md "Converged observables")."""
+    from helix_cli.analysis.richardson import ROW_COLUMNS, estimate_rows, refresh_richardson
+    if fmt not in ("table", "csv"):
+        raise _fail(f"--format {fmt!r}: allowed table, csv", 2)
+    if out_path is not None:
+        _check_out_file(out_path)
+    repo = _repo(db, create=False)
+    names = [e.name for e in repo.list_experiments()]
+    if experiment is not None and experiment not in names:
+        raise _fail(f"--experiment {experiment!r}: no such experiment (have: "
+                    f"{', '.join(names) or 'none'})", 2)
+    if refresh:
+        for name in [experiment] if experiment else names:
+            refresh_richardson(repo, name)
+    rows = estimate_rows(repo, experiment)
+    if fmt == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(ROW_COLUMNS)
+        for row in rows:
+            w.writerow(["" if row[c] is None else (repr(row[c]) if isinstance(row[c], float)
+                                                   else row[c]) for c in ROW_COLUMNS])
+        text = buf.getvalue()
+        if out_path is None:
+            sys.stdout.write(text)
+        else:
+            _write_out(out_path, text)
+        return
+    t = Table(title=f"richardson estimates ({len(rows)} rows)")
+    for c in ("experiment", "run", "N", "omega_bar", "D_bar", "observable", "X(N_fine)",
+              "X_inf", "error", "rel. error", "p"):
+        t.add_column(c, overflow="fold")
+    for r in rows:
+        if r["skipped"]:
+            _add(t, r["experiment"], str(r["run_id"]), "-", _g(r["omega_bar"]),
+                 _g(r["D_bar"]) if r["D_bar"] is not None else "none", "skipped: "
+                 + r["skipped"], "-", "-", "-", "-", "-")
+            continue
+        rel = None if r["rel_error"] is None else f"{100 * r['rel_error']:.3g} %"
+        _add(t, r["experiment"], r["run_ids"], r["n_nodes"], _g(r["omega_bar"]),
+             _g(r["D_bar"]) if r["D_bar"] is not None else "none", r["observable"],
+             _g(r["value_fine"], 6), _g(r["x_inf"], 6), _g(r["error"], 3), rel or "-",
+             f"{r['order']:.3g} ({r['order_source']})")
+    if out_path is None:
+        _out().print(t)
+    else:
+        con = Console(file=io.StringIO(), width=200, highlight=False)
+        con.print(t)
+        _write_out(out_path, con.file.getvalue())
+
+
 # --------------------------------------------------------------------------- show
 def sparkline(y, width: int = 60) -> str:
     """Unicode sparkline of y resampled to `width` bins (bin means)."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Callable, Iterable
 
 from helix_cli.analysis.grouping import group_key, group_runs
+from helix_cli.analysis.richardson import refinement_level, refresh_richardson
 from helix_cli.analysis.run_summary import summarize_record
 from helix_cli.analysis.shifts import GroupAnalysis, summarize_groups
 from helix_cli.store.records import GroupSummary, RunRecord, RunSummary, fmt_dbar
@@ -94,6 +95,8 @@ def refresh_groups(repo, experiment: str) -> list[GroupSummary]:
         raise KeyError(f"no experiment named {experiment!r}")
     runs = [r for r in repo.run_records(experiment) if r.completed]
     summaries = ensure_summaries(repo, runs)
+    refresh_richardson(repo, experiment)
+    runs = [r for r in runs if not refinement_level(r)]  # numerics.richardson's finer levels
     records = [analysis_record(r, summaries.get(r.id)) for r in runs]
     groups = summarize_groups(records) if records else []
     repo.replace_group_results(experiment, [group_row(g) for g in groups])
@@ -122,7 +125,8 @@ def stale_groups(stored: list[GroupSummary], runs: Iterable[RunRecord]) -> list[
     """Why the stored group rows of one experiment do not match its completed runs (empty
     when they do): a group without a row, a row without runs, other run ids."""
     now = {k: sorted(r.id for r in v)
-           for k, v in group_runs(r for r in runs if r.completed).items()}
+           for k, v in group_runs(r for r in runs
+                                  if r.completed and not refinement_level(r)).items()}
     have = {group_key(g): sorted(g.run_ids) for g in stored}
     msgs = []
     for k in list(now) + [k for k in have if k not in now]:

@@ -86,11 +86,13 @@ def _count_issue(path: str, n: int, what: str, max_points: int | None,
 
 
 def count_runs(exp) -> int:
-    """Runs of round 0: one per point, one per omega of a buckling_time point (the adaptive
-    refinement adds at most per_round x max_rounds + len(below) per point later)."""
+    """Runs of round 0: one per point (one per level with numerics.richardson), one per omega
+    of a buckling_time point (the adaptive refinement adds at most per_round x max_rounds +
+    len(below) per point later)."""
     n = 0
     for p in exp.points:
-        n += len(p.protocol.omegas) if p.protocol.kind == "buckling_time" else 1
+        n += len(p.protocol.omegas) if p.protocol.kind == "buckling_time" else \
+            len(p.node_counts)  # numerics.richardson: one run per level
     return n
 
 
@@ -127,7 +129,7 @@ def memory_issues(exp, workers: int = 1, memory: int | None = None,
     in_flight = max(1, min(int(workers), len(exp.points)))
     seen, out = set(), []
     for p in exp.points:
-        n = p.n_nodes
+        n = max((k for k in p.node_counts if k is not None), default=None)  # finest level
         if n is None or n in seen:
             continue
         seen.add(n)

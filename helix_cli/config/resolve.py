@@ -25,7 +25,7 @@ from helix_cli.config.errors import ConfigError, ConfigIssue
 from helix_cli.config.loader import LineMap, load_file, load_text
 from helix_cli.config.resolved import (AdaptiveSettings, BucklingTimeProtocol, ConstantProtocol,
                                        OutputSettings, RampProtocol, ResolvedExperiment,
-                                       ResolvedPoint, StabilityProtocol)
+                                       ResolvedPoint, RichardsonSettings, StabilityProtocol)
 from helix_cli.config.sweep import SweepPoint, expand
 from helix_cli.physics.params import FluidParams, NumericsParams, RodParams, WallParams
 from helix_cli.physics.rod.geometry import paper_node_count as _rod_paper_node_count
@@ -393,6 +393,31 @@ def _resolve_numerics(ctx: _Ctx, nc: S.NumericsConfig, rod: RodParams | None,
     return num, n
 
 
+def _resolve_richardson(ctx: _Ctx, rc: bool | S.RichardsonConfig, kind: str | None,
+                        n: int | None) -> RichardsonSettings | None:
+    """numerics.richardson -> the node counts of the levels (None = off). The levels keep the
+    edge count ratio: (N_k - 1) = round(ratio^k (N - 1))."""
+    if rc is False:
+        return None
+    cfg = S.RichardsonConfig() if rc is True else rc
+    value = rc if isinstance(rc, bool) else rc.model_dump()
+    if kind is not None and kind != "constant":
+        ctx.error(("numerics", "richardson"), value, "false with protocol.kind "
+                  f"{kind!r} (only protocol.kind constant)",
+                  "the Richardson estimate extrapolates the steady observables of a "
+                  "constant-omega run")
+        return None
+    if n is None:
+        return None
+    nodes = tuple(int(round(cfg.ratio ** k * (n - 1))) + 1 for k in range(cfg.levels))
+    if any(b <= a for a, b in zip(nodes, nodes[1:])):
+        ctx.error(("numerics", "richardson", "ratio"), cfg.ratio,
+                  f"a ratio that makes distinct node counts from N = {n}",
+                  f"the levels would have N = {list(nodes)}")
+        return None
+    return RichardsonSettings(nodes=nodes, ratio=cfg.ratio)
+
+
 # hydrodynamics rss: largest (edge length / subdivisions) / blob size without a warning (docs/model.md: the
 # rigid-helix thrust is within 1 % of its converged value at Delta = eps, 3 % at 1.25 eps).
 RSS_MAX_SPACING = 1.2
@@ -456,6 +481,7 @@ def _resolve_point(point: SweepPoint, lines: LineMap, multi: bool):
         # without a wall the image floor changes nothing: keep it out of the run_key
         lsbt_image_floor=numerics.lsbt_image_floor if wall is not None else 0.0)
     output = _resolve_output(ctx, cfg.output, scales, proto and proto.duration)
+    richardson = _resolve_richardson(ctx, cfg.numerics.richardson, cfg.protocol.kind, n_nodes)
     re = None
     if rod is not None and proto is not None:
         re = fluid.density * proto.omega_max * rod.helix_radius * rod.cross_section_radius \
@@ -473,7 +499,8 @@ def _resolve_point(point: SweepPoint, lines: LineMap, multi: bool):
     rp = ResolvedPoint(index=point.index, coords=dict(point.coords), rod=rod, fluid=fluid,
                        wall=wall, protocol=proto, numerics=numerics, output=output,
                        scales=scales, poisson_ratio=nu, n_nodes=n_nodes, reynolds_max=re,
-                       as_written=as_written, warnings=tuple(ctx.warnings))
+                       as_written=as_written, warnings=tuple(ctx.warnings),
+                       richardson=richardson)
     return rp, cfg, ctx.errors, ctx.warnings
 
 

@@ -14,6 +14,7 @@ Everything is SI; every normalized number comes from the point's one `Scales`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from dataclasses import dataclass, field
@@ -133,6 +134,21 @@ class OutputSettings:
     steady_fraction: float
 
 
+@dataclass(frozen=True)
+class RichardsonSettings:
+    """numerics.richardson of a constant-protocol point: the node counts of its levels,
+    coarse first (nodes[0] = the point's N; (nodes[k] - 1) = round(ratio^k (N - 1))), and the
+    edge-count ratio asked for. Each level is a run of its own (its own run_key; level 0 is
+    the run the point has without richardson); the estimate is
+    helix_cli.analysis.richardson.refresh_richardson's."""
+
+    nodes: tuple[int, ...]
+    ratio: float
+
+    def to_json(self) -> dict:
+        return {"levels": len(self.nodes), "ratio": self.ratio, "nodes": list(self.nodes)}
+
+
 # ---------------------------------------------------------------------------- points
 @dataclass(frozen=True)
 class ResolvedPoint:
@@ -143,7 +159,8 @@ class ResolvedPoint:
     source of every normalized number; poisson_ratio: nu; as_written: the ratios the user gave
     (pitch_ratio, radius_ratio, poisson_ratio, distance_ratio), kept so that stored ratios are
     the user's numbers; n_nodes: N the rod will have (the paper's rule for nodes: auto);
-    reynolds_max: rho_m omega_max r_h r0 / mu."""
+    reynolds_max: rho_m omega_max r_h r0 / mu; richardson: the levels of numerics.richardson
+    (None = off: one run)."""
 
     index: int
     coords: dict[str, Any]
@@ -159,6 +176,12 @@ class ResolvedPoint:
     reynolds_max: float
     as_written: dict[str, float] = field(default_factory=dict)
     warnings: tuple[ConfigIssue, ...] = ()
+    richardson: RichardsonSettings | None = None
+
+    @property
+    def node_counts(self) -> tuple[int, ...]:
+        """N of each run of the point (one entry without numerics.richardson)."""
+        return self.richardson.nodes if self.richardson is not None else (self.n_nodes,)
 
     def label(self) -> str:
         return ", ".join(f"{k}={v!r}" for k, v in self.coords.items()) or "(single point)"
@@ -175,7 +198,9 @@ class ResolvedPoint:
         a buckling_time point (default: round 0, the file's list or range)."""
         p = self.protocol
         if isinstance(p, ConstantProtocol):
-            return [ResolvedRun(self, OmegaSchedule(omega_start=p.omega), p.duration, None)]
+            levels = range(len(self.richardson.nodes)) if self.richardson is not None else [0]
+            return [ResolvedRun(self, OmegaSchedule(omega_start=p.omega), p.duration, None,
+                                level=k) for k in levels]
         if isinstance(p, RampProtocol):
             return [ResolvedRun(self, OmegaSchedule(omega_start=p.omega_start, rate=p.rate,
                                                     omega_end=p.omega_end), p.duration, None)]
@@ -266,6 +291,8 @@ class ResolvedPoint:
         d.update(_non_default_numerics(n))
         d["n_nodes_estimate"] = self.n_nodes
         d["edge_length"] = self.rod.contour_length / (self.n_nodes - 1)
+        if self.richardson is not None:
+            d["richardson"] = self.richardson.to_json()
         return d
 
     def _output_json(self) -> dict:
@@ -302,14 +329,28 @@ def _adaptive_json(a: AdaptiveSettings | None) -> dict | None:
 @dataclass(frozen=True)
 class ResolvedRun:
     """One run: a point, its clamp schedule, duration [s], the stop rule (h_bar threshold of
-    a buckling_time run, else None) and, for buckling_time, the adaptive round that chose
-    its omega (0 = the file's set)."""
+    a buckling_time run, else None), for buckling_time the adaptive round that chose
+    its omega (0 = the file's set), and the numerics.richardson level (0 = the point's N;
+    k > 0: N = point.richardson.nodes[k])."""
 
     point: ResolvedPoint
     schedule: OmegaSchedule
     duration: float
     stop_when_h_bar_below: float | None
     round: int | None = None
+    level: int = 0
+
+    @property
+    def numerics(self) -> NumericsParams:
+        """The point's numerics, with N of this run's Richardson level."""
+        if self.level == 0:
+            return self.point.numerics
+        return dataclasses.replace(self.point.numerics, n_nodes=self.n_nodes)
+
+    @property
+    def n_nodes(self) -> int:
+        """N of this run."""
+        return self.point.node_counts[self.level]
 
     @property
     def omega(self) -> float:
@@ -337,14 +378,14 @@ class ResolvedRun:
         pt = self.point
         return SimulationSpec(
             rod=pt.rod, fluid=pt.fluid, wall=pt.wall, omega=self.schedule,
-            duration=self.duration, numerics=pt.numerics,
+            duration=self.duration, numerics=self.numerics,
             sample_every=pt.output.sample_every, snapshot_every=pt.output.snapshot_every,
             stop_when_h_bar_below=self.stop_when_h_bar_below)
 
     def physics(self) -> dict:
         """The part of the run that defines its result (SI, no derived or normalized
         duplicates): the payload of the run_key."""
-        pt, n = self.point, self.point.numerics
+        pt, n = self.point, self.numerics
         r, w = pt.rod, pt.wall
         numerics = {"nodes": "auto" if n.n_nodes is None else n.n_nodes,
                     "dt": "auto" if n.dt is None else n.dt,
@@ -388,6 +429,11 @@ class ResolvedRun:
                 "duration_bar": sc.t_bar(p.duration), "selection": p.selection,
                 "selection_form": p.selection_form, "round": self.round,
                 "adaptive": _adaptive_json(p.adaptive)}
+        if self.level > 0:
+            params["numerics"].update(nodes=self.n_nodes, n_nodes_estimate=self.n_nodes,
+                                      edge_length=pt.rod.contour_length / (self.n_nodes - 1))
+        if pt.richardson is not None:
+            params["numerics"]["richardson"] = dict(pt.richardson.to_json(), level=self.level)
         params["schedule"] = self._schedule_json()
         params["stop_when_h_bar_below"] = self.stop_when_h_bar_below
         params["coords"] = dict(pt.coords)
@@ -407,6 +453,8 @@ class ResolvedRun:
         parts = [f"{k}={v!r}" for k, v in self.point.coords.items()]
         if self.kind == "buckling_time":
             parts.append(f"omega_bar={self.omega_bar:.6g}")
+        if self.point.richardson is not None:
+            parts.append(f"N={self.n_nodes} (richardson level {self.level})")
         return ", ".join(parts) or "(single point)"
 
 

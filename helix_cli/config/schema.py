@@ -190,6 +190,22 @@ Protocol = Annotated[
 ]
 
 
+# numerics.richardson: the default edge-count ratio between levels (the fine level costs about
+# r^1.3 = 1.6 coarse runs at N = 100, docs/validation.md "Convergence in N and dt")
+RICHARDSON_RATIO = 2.0 ** 0.5
+
+
+class RichardsonConfig(_Strict):
+    """Converged steady observables by Richardson extrapolation in N (docs/analysis.md
+    "Converged observables"): the point runs at N, r N (and r^2 N with levels: 3)."""
+
+    levels: Literal[2, 3] = Field(
+        2, description="runs per point: 2 (order p = 2 assumed, as measured) or 3 (p observed)")
+    ratio: float = Field(
+        RICHARDSON_RATIO, gt=1.1, le=4,
+        description="edge-count ratio r between consecutive levels: (N' - 1) = r (N - 1)")
+
+
 class NumericsConfig(_Strict):
     """Discretisation and solver choices (-> helix_cli.physics.params.NumericsParams)."""
 
@@ -236,6 +252,11 @@ class NumericsConfig(_Strict):
         description="hydrodynamics 'lsbt' with a wall: Blake's images evaluated at heights "
                     "max(h, lsbt_image_floor * r0); 0 = off (the paper), 2 keeps LSBT "
                     "well-posed down to contact (docs/model.md)")
+    richardson: bool | RichardsonConfig = Field(
+        False, description="constant protocol: also run the point at finer N (separate runs) "
+                           "and store the Richardson estimate of every steady observable and "
+                           "its discretization error in run_results.extra['richardson']; "
+                           "true = {levels: 2, ratio: 2 ** 0.5}. Not part of any run_key")
     rss_form: Literal["points", "segments"] = Field(
         "points",
         description="hydrodynamics 'rss': 'points' (regularized Stokeslets at the nodes) or "

@@ -22,8 +22,9 @@ SCHEMA_VERSION = 5
 RUN_STATUSES = ("pending", "running", "completed", "failed", "interrupted")
 # run_results.extra holds exactly these keys of a run summary (analysis/run_summary.py):
 # the source of tau (h_bar | wall_contact), the time of wall contact [s] and the statistics
-# after buckling (a dict, analysis/postbuckling.py; store.records.PostBuckling).
-RUN_RESULT_EXTRA_KEYS = ("tau_source", "wall_contact_t", "postbuckling")
+# after buckling (a dict, analysis/postbuckling.py; store.records.PostBuckling), and the
+# Richardson estimate of the run's convergence set (a dict, analysis/richardson.py).
+RUN_RESULT_EXTRA_KEYS = ("tau_source", "wall_contact_t", "postbuckling", "richardson")
 
 
 def utcnow() -> _dt.datetime:
