@@ -140,13 +140,16 @@ class Level:
     run_id: int | None = None
 
 
-def estimate(levels: list[Level], window: tuple[float, float], dt: float | None = None
-             ) -> dict:
+def estimate(levels: list[Level], window: tuple[float, float], dt: float | None = None,
+             order: float = DEFAULT_ORDER) -> dict:
     """The stored Richardson estimate of one point from its levels (>= 2, any order).
 
     Per observable (OBSERVABLES): the value at each level, the order p (observed from the
-    three finest levels when present and in ORDER_RANGE, else DEFAULT_ORDER, with
-    'order_source' 'observed' | 'assumed'), X_inf from the two finest levels with that p, the
+    three finest levels when present and in ORDER_RANGE, else `order` (default
+    DEFAULT_ORDER); 'order_source' 'observed', 'assumed' (two levels) or 'not_asymptotic'
+    (three levels whose differences give no order in ORDER_RANGE, e.g. growing with N: the
+    estimate is then not to be trusted; 'observed_order' keeps the value, or None), X_inf
+    from the two finest levels with that p, the
     error estimate |X_fine - X_inf| (absolute, units of X) and relative to |X_inf|, and the
     error of each level against X_inf. window: the common steady window [s]; dt: the common
     time step [s]. JSON-ready (floats, ints, strings, None).
@@ -165,17 +168,20 @@ def estimate(levels: list[Level], window: tuple[float, float], dt: float | None 
         vals = [x.values.get(name) for x in lv]
         if vals[-1] is None or vals[-2] is None:
             continue
-        p, source = DEFAULT_ORDER, "assumed"
+        p, source, po = order, "assumed", None
         if len(lv) >= 3 and vals[-3] is not None:
             po = observed_order_general(tuple(edges[-3:]), tuple(vals[-3:]))
             if po is not None and ORDER_RANGE[0] <= po <= ORDER_RANGE[1]:
                 p, source = po, "observed"
+            else:
+                source = "not_asymptotic"
         x_inf, err = richardson(vals[-2], vals[-1], r, p)
         obs[name] = {
-            "values": vals, "order": p, "order_source": source, "x_inf": x_inf,
+            "values": vals, "order": p, "order_source": source, "observed_order": po,
+            "x_inf": x_inf,
             "error": err, "rel_error": None if x_inf == 0.0 else err / abs(x_inf),
             "level_rel_errors": [None if v is None or x_inf == 0.0 else (v - x_inf) / abs(x_inf)
                                  for v in vals]}
     return {"n_nodes": ns, "run_ids": [x.run_id for x in lv], "ratio": r,
             "window": [float(window[0]), float(window[1])], "dt": dt,
-            "default_order": DEFAULT_ORDER, "observables": obs}
+            "assumed_order": order, "observables": obs}

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 from typing import Iterable
 
-from helix_cli.analysis.convergence import Level, estimate, steady_observables
+from helix_cli.analysis.convergence import DEFAULT_ORDER, Level, estimate, steady_observables
 from helix_cli.store.records import RunRecord, RunSummary
 
 __all__ = ["EXTRA_KEY", "ROW_COLUMNS", "refinement_level", "convergence_sets",
@@ -77,8 +77,11 @@ def _estimate_set(repo, runs: list[RunRecord], summaries: dict[int, RunSummary])
         obs = steady_observables(repo.sample_arrays(r.id), *window,
                                  force_scale=r.scales.force)
         levels.append(Level(int(r.n_nodes), obs, r.id))
-    dt = (runs[0].params.get("numerics") or {}).get("dt")
-    return estimate(levels, window, dt=dt if isinstance(dt, (int, float)) else None)
+    num = runs[0].params.get("numerics") or {}
+    dt = num.get("dt")
+    order = float((num.get("richardson") or {}).get("order") or DEFAULT_ORDER)
+    return estimate(levels, window, dt=dt if isinstance(dt, (int, float)) else None,
+                    order=order)
 
 
 def refresh_richardson(repo, experiment: str) -> int:

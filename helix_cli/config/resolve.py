@@ -97,6 +97,8 @@ def _allowed_keys(loc: tuple, data: dict) -> str:
         model = S.OmegaRange
     if section == "protocol" and len(loc) == 3 and loc[1] == "adaptive":
         model = S.AdaptiveConfig
+    if section == "numerics" and len(loc) == 3 and loc[1] == "richardson":
+        model = S.RichardsonConfig
     if model is None:
         return "known keys only"
     return "keys " + ", ".join(model.model_fields)
@@ -393,14 +395,13 @@ def _resolve_numerics(ctx: _Ctx, nc: S.NumericsConfig, rod: RodParams | None,
     return num, n
 
 
-def _resolve_richardson(ctx: _Ctx, rc: bool | S.RichardsonConfig, kind: str | None,
+def _resolve_richardson(ctx: _Ctx, cfg: S.RichardsonConfig | None, kind: str | None,
                         n: int | None) -> RichardsonSettings | None:
     """numerics.richardson -> the node counts of the levels (None = off). The levels keep the
     edge count ratio: (N_k - 1) = round(ratio^k (N - 1))."""
-    if rc is False:
+    if cfg is None:
         return None
-    cfg = S.RichardsonConfig() if rc is True else rc
-    value = rc if isinstance(rc, bool) else rc.model_dump()
+    value = cfg.model_dump()
     if kind is not None and kind != "constant":
         ctx.error(("numerics", "richardson"), value, "false with protocol.kind "
                   f"{kind!r} (only protocol.kind constant)",
@@ -415,7 +416,7 @@ def _resolve_richardson(ctx: _Ctx, rc: bool | S.RichardsonConfig, kind: str | No
                   f"a ratio that makes distinct node counts from N = {n}",
                   f"the levels would have N = {list(nodes)}")
         return None
-    return RichardsonSettings(nodes=nodes, ratio=cfg.ratio)
+    return RichardsonSettings(nodes=nodes, ratio=cfg.ratio, order=cfg.order)
 
 
 # hydrodynamics rss: largest (edge length / subdivisions) / blob size without a warning (docs/model.md: the

@@ -139,14 +139,17 @@ class RichardsonSettings:
     """numerics.richardson of a constant-protocol point: the node counts of its levels,
     coarse first (nodes[0] = the point's N; (nodes[k] - 1) = round(ratio^k (N - 1))), and the
     edge-count ratio asked for. Each level is a run of its own (its own run_key; level 0 is
-    the run the point has without richardson); the estimate is
+    the run the point has without richardson); order: the p assumed with two levels (and
+    with three that show none); the estimate is
     helix_cli.analysis.richardson.refresh_richardson's."""
 
     nodes: tuple[int, ...]
     ratio: float
+    order: float = 2.0
 
     def to_json(self) -> dict:
-        return {"levels": len(self.nodes), "ratio": self.ratio, "nodes": list(self.nodes)}
+        return {"levels": len(self.nodes), "ratio": self.ratio, "order": self.order,
+                "nodes": list(self.nodes)}
 
 
 # ---------------------------------------------------------------------------- points

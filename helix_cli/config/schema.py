@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from helix_cli.physics.params import (COUPLINGS, DEFAULT_RSS_BLOB_RATIO, FORCE_BASES,  # noqa: F401
                                       HYDRODYNAMICS)
@@ -204,6 +204,9 @@ class RichardsonConfig(_Strict):
     ratio: float = Field(
         RICHARDSON_RATIO, gt=1.1, le=4,
         description="edge-count ratio r between consecutive levels: (N' - 1) = r (N - 1)")
+    order: float = Field(
+        2.0, ge=0.5, le=4,
+        description="order p assumed with 2 levels (and with 3 when they show none)")
 
 
 class NumericsConfig(_Strict):
@@ -252,11 +255,20 @@ class NumericsConfig(_Strict):
         description="hydrodynamics 'lsbt' with a wall: Blake's images evaluated at heights "
                     "max(h, lsbt_image_floor * r0); 0 = off (the paper), 2 keeps LSBT "
                     "well-posed down to contact (docs/model.md)")
-    richardson: bool | RichardsonConfig = Field(
-        False, description="constant protocol: also run the point at finer N (separate runs) "
+    richardson: RichardsonConfig | None = Field(
+        None, description="constant protocol: also run the point at finer N (separate runs) "
                            "and store the Richardson estimate of every steady observable and "
                            "its discretization error in run_results.extra['richardson']; "
-                           "true = {levels: 2, ratio: 2 ** 0.5}. Not part of any run_key")
+                           "true = {levels: 2, ratio: 2 ** 0.5, order: 2}; false or null = "
+                           "off. Not part of any run_key")
+
+    @field_validator("richardson", mode="before")
+    @classmethod
+    def _richardson_switch(cls, v):
+        """`true` = the default settings, `false` = off (one type for the error messages)."""
+        if v is True:
+            return {}
+        return None if v is False else v
     rss_form: Literal["points", "segments"] = Field(
         "points",
         description="hydrodynamics 'rss': 'points' (regularized Stokeslets at the nodes) or "
