@@ -93,3 +93,26 @@ def test_the_lsbt_image_floor_enters_the_run_key_only_with_a_wall():
         assert (plain.run_key == floor.run_key) is same, (
             f"wall {'present' if wall else 'null'}: run_keys {plain.run_key[:12]} vs "
             f"{floor.run_key[:12]}, want {'equal' if same else 'different'}")
+
+
+def test_richardson_levels_keep_every_run_key_of_the_constant_experiments(monkeypatch):
+    """numerics.richardson added to an experiment file: its runs are the file's runs
+    (same run_keys, same order) plus one finer run per point."""
+    from helix_cli.config.loader import load_file
+    from helix_cli.config.resolve import resolve_data
+    monkeypatch.chdir(ROOT)
+    want = json.loads((DATA / "run_keys.json").read_text())
+    checked = 0
+    for f, keys in want.items():
+        data, lines = load_file(f)
+        if (data.get("protocol") or {}).get("kind") != "constant" or any(
+                k.startswith("protocol.kind") for k in (data.get("sweep") or {})):
+            continue
+        data = dict(data, numerics={**(data.get("numerics") or {}), "richardson": True})
+        plans = build_experiment(resolve_data(data, lines, f))
+        level0 = [p.run_key for p in plans if p.run.level == 0]
+        assert level0 == keys, f"{f}: level-0 run_keys differ from the file's"
+        fine = [p for p in plans if p.run.level == 1]
+        assert len(fine) == len(level0) and not {p.run_key for p in fine} & set(keys), f
+        checked += 1
+    assert checked >= 2, f"only {checked} constant-protocol experiment files checked"
