@@ -97,7 +97,7 @@ def test_the_lsbt_image_floor_enters_the_run_key_only_with_a_wall():
 
 def test_richardson_levels_keep_every_run_key_of_the_constant_experiments(monkeypatch):
     """numerics.richardson added to an experiment file: its runs are the file's runs
-    (same run_keys, same order) plus one finer run per point."""
+    (same run_keys, same order) plus two finer runs per point."""
     from helix_cli.config.loader import load_file
     from helix_cli.config.resolve import resolve_data
     monkeypatch.chdir(ROOT)
@@ -112,7 +112,7 @@ def test_richardson_levels_keep_every_run_key_of_the_constant_experiments(monkey
         plans = build_experiment(resolve_data(data, lines, f))
         level0 = [p.run_key for p in plans if p.run.level == 0]
         assert level0 == keys, f"{f}: level-0 run_keys differ from the file's"
-        fine = [p for p in plans if p.run.level == 1]
-        assert len(fine) == len(level0) and not {p.run_key for p in fine} & set(keys), f
+        fine = [p for p in plans if p.run.level > 0]
+        assert len(fine) == 2 * len(level0) and not {p.run_key for p in fine} & set(keys), f
         checked += 1
     assert checked >= 2, f"only {checked} constant-protocol experiment files checked"

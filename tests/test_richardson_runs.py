@@ -40,27 +40,28 @@ def test_levels_keep_the_edge_ratio_and_level_0_keeps_the_run_key():
     plain = build_experiment(resolve_text(BASE_YAML))
     rich = build_experiment(resolve_text(BASE_YAML.replace(
         "numerics: {nodes: 20, dt: auto}", "numerics: {nodes: 20, dt: auto, richardson: true}")))
-    assert [p.spec.numerics.n_nodes for p in rich] == [20, 28], \
-        "N = 20 and 1 + round(sqrt(2) * 19) = 28"
+    assert [p.spec.numerics.n_nodes for p in rich] == [20, 28, 39], \
+        "N = 20, 1 + round(sqrt(2) * 19) = 28 and 1 + round(2 * 19) = 39"
     assert rich[0].run_key == plain[0].run_key, "level 0 is the point's own run"
     # level 1 is exactly the run of the same point at nodes: 28
     explicit = build_experiment(resolve_text(BASE_YAML.replace("nodes: 20", "nodes: 28")))
     assert rich[1].run_key == explicit[0].run_key, (rich[1].run_key, explicit[0].run_key)
     assert rich[1].params["numerics"]["nodes"] == 28
     assert rich[1].params["numerics"]["richardson"] == {
-        "levels": 2, "ratio": 2 ** 0.5, "order": 2.0, "nodes": [20, 28], "level": 1}
-    three = build_experiment(resolve_text(BASE_YAML.replace(
+        "levels": 3, "ratio": 2 ** 0.5, "order": 2.0, "nodes": [20, 28, 39], "level": 1}
+    two = build_experiment(resolve_text(BASE_YAML.replace(
         "numerics: {nodes: 20, dt: auto}",
-        "numerics: {nodes: 20, dt: auto, richardson: {levels: 3, ratio: 2}}")))
-    assert [p.spec.numerics.n_nodes for p in three] == [20, 39, 77]
-    assert len({p.run_key for p in three}) == 3
+        "numerics: {nodes: 20, dt: auto, richardson: {levels: 2, ratio: 2}}")))
+    assert [p.spec.numerics.n_nodes for p in two] == [20, 39]
+    assert len({p.run_key for p in two}) == 2
 
 
 def test_auto_nodes_expand_from_the_paper_rule():
     exp = resolve_text(BASE_YAML.replace("numerics: {nodes: 20, dt: auto}",
                                          "numerics: {nodes: auto, richardson: true}"))
     pt = exp.points[0]
-    assert pt.node_counts == (pt.n_nodes, round(2 ** 0.5 * (pt.n_nodes - 1)) + 1)
+    assert pt.node_counts == (pt.n_nodes, round(2 ** 0.5 * (pt.n_nodes - 1)) + 1,
+                              2 * (pt.n_nodes - 1) + 1)
     assert pt.runs()[0].spec().numerics.n_nodes is None, "level 0 stays `auto`"
 
 
@@ -104,7 +105,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path):
 
 def test_a_three_level_run_stores_the_estimate(tmp_path):
     path = tmp_path / "tiny.yaml"
-    path.write_text(_yaml("{levels: 3}"))
+    path.write_text(_yaml("true"))
     db = tmp_path / "h.sqlite"
     r = runner.invoke(app, ["run", str(path), "--db", str(db)])
     assert r.exit_code == 0, r.output

@@ -190,9 +190,12 @@ Protocol = Annotated[
 ]
 
 
-# numerics.richardson: the default edge-count ratio between levels (the fine level costs about
-# r^1.3 = 1.6 coarse runs at N = 100, docs/validation.md "Convergence in N and dt")
+# numerics.richardson: the default edge-count ratio between levels and number of levels. Three
+# levels because no one order holds for every observable (measured p from 0.8 to 2.5 at N =
+# 100-400; docs/validation.md "Convergence in N and dt"): the order is observed per
+# observable. Levels 100, 141, 200 cost about 1 + 1.7 + 2.6 = 5.3 runs of N = 100.
 RICHARDSON_RATIO = 2.0 ** 0.5
+RICHARDSON_LEVELS = 3
 
 
 class RichardsonConfig(_Strict):
@@ -200,13 +203,16 @@ class RichardsonConfig(_Strict):
     "Converged observables"): the point runs at N, r N (and r^2 N with levels: 3)."""
 
     levels: Literal[2, 3] = Field(
-        2, description="runs per point: 2 (order p = 2 assumed, as measured) or 3 (p observed)")
+        RICHARDSON_LEVELS,
+        description="runs per point: 3 (the order p observed per observable) or 2 (p = "
+                    "`order` assumed; cheaper, not checked)")
     ratio: float = Field(
         RICHARDSON_RATIO, gt=1.1, le=4,
         description="edge-count ratio r between consecutive levels: (N' - 1) = r (N - 1)")
     order: float = Field(
         2.0, ge=0.5, le=4,
-        description="order p assumed with 2 levels (and with 3 when they show none)")
+        description="order p assumed with 2 levels (and with 3 that show none, flagged "
+                    "not_asymptotic)")
 
 
 class NumericsConfig(_Strict):
@@ -259,7 +265,7 @@ class NumericsConfig(_Strict):
         None, description="constant protocol: also run the point at finer N (separate runs) "
                            "and store the Richardson estimate of every steady observable and "
                            "its discretization error in run_results.extra['richardson']; "
-                           "true = {levels: 2, ratio: 2 ** 0.5, order: 2}; false or null = "
+                           "true = {levels: 3, ratio: 2 ** 0.5, order: 2}; false or null = "
                            "off. Not part of any run_key")
 
     @field_validator("richardson", mode="before")
