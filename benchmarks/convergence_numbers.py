@@ -104,13 +104,17 @@ def report_case(case: str, point, nodes: list[int], dt_factors: list[float], cac
                 only_table: bool) -> None:
     sc = point.scales
     duration = point.protocol.duration
-    window = (0.5 * duration, duration)
-    lv, timing = [], []
+    runs = {}
     for n in nodes:
         f = cache / f"{case}_N{n}_dt{dt_factors[0]:g}_T{sc.t_bar(duration):g}.npz"
         if only_table and not f.exists():
             continue
-        s = run_level(point, n, dt_factors[0], f)
+        runs[n] = run_level(point, n, dt_factors[0], f)
+    # the run_summary window of an unbuckled run: the last half of the record (the coarsest's)
+    t_end = float(runs[min(runs)]["t"][-1]) if runs else duration
+    window = (0.5 * t_end, t_end)
+    lv, timing = [], []
+    for n, s in runs.items():
         lv.append(Level(n, steady_observables(s, *window, force_scale=sc.force)))
         timing.append((n, float(s["wall"]), int(s["n_steps"]), float(s["dt"]),
                        float(s["load"])))
@@ -126,9 +130,34 @@ def report_case(case: str, point, nodes: list[int], dt_factors: list[float], cac
         n_table(lv, window)
     else:
         print("(fewer than 2 levels: no extrapolation)")
+    if len(lv) >= 5:
+        default_table(lv, window)
     if len(dt_factors) > 1:
         dt_table(case, point, nodes[0], dt_factors, cache, only_table, window)
     print()
+
+
+def default_table(lv: list[Level], window: tuple[float, float]) -> None:
+    """What `numerics.richardson: true` stores (the three coarsest levels) against the estimate
+    from the three finest: X_inf, its stated relative error, and how far it is from the finest
+    estimate (relative)."""
+    low, best = estimate(lv[:3], window), estimate(lv[-3:], window)
+    ns = low["n_nodes"]
+    print()
+    print(f"numerics.richardson: true (N = {'/'.join(map(str, ns))}) against the estimate from "
+          f"N = {'/'.join(map(str, best['n_nodes']))}:")
+    print("| observable | X_inf (true) | p (source) | stated rel. error | X_inf (finest) | "
+          "X_inf (true) - X_inf (finest), rel. | X(N = 100) - X_inf (finest), rel. |")
+    print("|---|---|---|---|---|---|---|")
+    for name, o in low["observables"].items():
+        b = best["observables"].get(name)
+        if b is None:
+            continue
+        ref = abs(b["x_inf"]) or None
+        dev = None if ref is None else (o["x_inf"] - b["x_inf"]) / ref
+        e0 = None if ref is None else (o["values"][0] - b["x_inf"]) / ref
+        print(f"| {name} | {_fmt(o['x_inf'])} | {o['order']:.3g} ({o['order_source']}) | "
+              f"{_pct(o['rel_error'])} | {_fmt(b['x_inf'])} | {_pct(dev)} | {_pct(e0)} |")
 
 
 def n_table(lv: list[Level], window: tuple[float, float]) -> None:

@@ -109,6 +109,13 @@ def steady_observables(samples: dict, t_start: float, t_end: float,
     all-NaN column gives None. force_scale: EI / l^2 [N] for f_p_bar when the samples have no
     'f_p_bar' column."""
     t = np.asarray(samples["t"], dtype=float)
+    if t.size:
+        # levels of one duration end within round-off of each other (sum of steps)
+        tol = 1e-9 * max(abs(t_end), 1.0)
+        if t[-1] < t_end <= t[-1] + tol:
+            t_end = float(t[-1])
+        if t[0] - tol <= t_start < t[0]:
+            t_start = float(t[0])
     cols = dict(samples)
     if cols.get("f_p_bar") is None and force_scale and cols.get("f_p") is not None:
         cols["f_p_bar"] = np.asarray(cols["f_p"], dtype=float) / force_scale
