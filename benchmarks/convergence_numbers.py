@@ -196,6 +196,9 @@ def dt_table(case, point, n0: int, dt_factors: list[float], cache: Path, only_ta
         s = run_level(point, n0, fac, f)
         runs.append((fac, steady_observables(s, *window, force_scale=sc.force),
                      float(s["wall"])))
+    if len(runs) < 2:
+        print("(fewer than 2 time steps cached)")
+        return
     print("| observable | " + " | ".join(f"dt x {fac:g}" for fac, _, _ in runs)
           + " | " + " | ".join(f"rel. diff x {fac:g}" for fac, _, _ in runs[:-1])
           + " | p in dt |")
