@@ -145,3 +145,37 @@ def test_a_three_level_run_stores_the_estimate(tmp_path):
     assert r.exit_code == 0, r.output
     after = repo.summaries([x.id for x in runs])
     assert {i: s.computed_at for i, s in after.items()} == before
+
+
+def _fake_run(tmp_path, text):
+    from conftest import FAKE_OBJ
+    path = tmp_path / "exp.yaml"
+    path.write_text(text)
+    db = tmp_path / "fake.sqlite"
+    r = runner.invoke(app, ["run", str(path), "--db", str(db)], obj=FAKE_OBJ)
+    assert r.exit_code == 0, r.output
+    repo = Repository(make_engine(f"sqlite:///{db}"))
+    runs = sorted(repo.run_records(), key=lambda x: x.n_nodes)
+    sums = repo.summaries([x.id for x in runs])
+    return runs, {x.id: sums[x.id].extra.get("richardson") for x in runs}
+
+
+def test_a_sweep_over_nodes_is_a_convergence_set_too(tmp_path):
+    text = BASE_YAML.replace("omega_bar: 341", "omega_bar: 300")  # below the fake omega_b
+    runs, est = _fake_run(tmp_path, text + "sweep:\n  numerics.nodes: [20, 28]\n")
+    assert [x.n_nodes for x in runs] == [20, 28]
+    e = est[runs[1].id]
+    assert "skipped" not in e, e
+    assert e["level"] == 1 and e["n_nodes"] == [20, 28] and est[runs[0].id]["level"] == 0
+    assert e["observables"]["f_p"]["order_source"] == "assumed"
+    # the fake solver does not depend on N: X_inf = X_fine, error 0
+    assert e["observables"]["f_p"]["error"] == 0.0, e["observables"]["f_p"]
+
+
+def test_a_buckled_level_skips_the_estimate(tmp_path):
+    text = BASE_YAML.replace("omega_bar: 341", "omega_bar: 400").replace(
+        "numerics: {nodes: 20, dt: auto}", "numerics: {nodes: 20, dt: auto, richardson: true}")
+    runs, est = _fake_run(tmp_path, text)
+    assert len(runs) == 3
+    for x in runs:
+        assert "buckled" in est[x.id]["skipped"], est[x.id]
