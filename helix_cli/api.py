@@ -243,6 +243,22 @@ class Database:
         return _frame([{f.name: getattr(g, f.name) for f in fields(g) if f.name != "scales"}
                        for g in recs])
 
+    def convergence(self, experiment: str | None = None, refresh: bool = False,
+                    frame: bool = False):
+        """Richardson estimates of converged steady observables (numerics.richardson;
+        run_results.extra['richardson']): one dict per convergence set and observable
+        (analysis.richardson.ROW_COLUMNS: x_inf, error = abs(X_fine - X_inf), order, ...), or a
+        DataFrame. refresh=True recomputes them from the stored runs first."""
+        from helix_cli.analysis.richardson import estimate_rows, refresh_richardson
+        names = [e.name for e in self.repo.list_experiments()]
+        if experiment is not None and experiment not in names:
+            raise LookupError(f"no experiment {experiment!r} (have: {', '.join(names)})")
+        if refresh:
+            for n in [experiment] if experiment else names:
+                refresh_richardson(self.repo, n)
+        rows = estimate_rows(self.repo, experiment)
+        return _frame(rows) if frame else rows
+
     def figure(self, figure_id: str, out_dir: str | Path, experiments: list[str] | None = None,
                partial: bool = False, reference: str | None = None):
         """Make figure `figure_id` of the paper (helix report --figure) into out_dir.

@@ -139,6 +139,12 @@ def test_a_three_level_run_stores_the_estimate(tmp_path):
         est["observables"]["h_bar"]["x_inf"], rel=1e-15), hb
     r = runner.invoke(app, ["convergence", "--db", str(db)])
     assert r.exit_code == 0 and "contraction" in r.stdout, r.output
+    from helix_cli import api
+    with api.open_database(db) as d:
+        rows = d.convergence("tiny-richardson")
+    assert {x["observable"] for x in rows} >= {"h_bar", "f_p", "torque", "contraction"}
+    assert next(x for x in rows if x["observable"] == "h_bar")["x_inf"] == \
+        est["observables"]["h_bar"]["x_inf"]
     # a rerun computes nothing and rewrites nothing
     before = {x.id: sums[x.id].computed_at for x in runs}
     r = runner.invoke(app, ["run", str(path), "--db", str(db)])
