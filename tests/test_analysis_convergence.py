@@ -109,3 +109,14 @@ def test_steady_observables_are_time_weighted_means_over_the_window():
     assert obs["f_p"] == pytest.approx(2e-3, rel=2e-3), f"f_p {obs['f_p']}"
     assert obs["f_p_bar"] == pytest.approx(obs["f_p"] / 1e-3, rel=1e-12)
     assert obs["torque"] is None and obs["twist_strain"] is None
+
+
+def test_a_missing_or_non_finite_level_value_drops_the_observable_or_its_order():
+    lv = [Level(100, {"f_p": float("nan"), "torque": seq(100, 2)}),
+          Level(141, {"f_p": seq(141, 2), "torque": seq(141, 2)}),
+          Level(200, {"f_p": seq(200, 2), "torque": None})]
+    obs = estimate(lv, (0.0, 1.0))["observables"]
+    assert "torque" not in obs, "no value at the finest level: no estimate"
+    o = obs["f_p"]
+    assert o["values"][0] is None and o["order_source"] == "assumed", o
+    assert o["x_inf"] == pytest.approx(X_INF, rel=1e-12)

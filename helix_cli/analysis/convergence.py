@@ -138,6 +138,10 @@ def steady_observables(samples: dict, t_start: float, t_end: float,
     return out
 
 
+def _finite(v):
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
 @dataclass(frozen=True)
 class Level:
     """One level of a convergence set: node count N, run id (or None) and its observables."""
@@ -172,7 +176,7 @@ def estimate(levels: list[Level], window: tuple[float, float], dt: float | None 
     r = edges[-1] / edges[-2]
     obs = {}
     for name in OBSERVABLES:
-        vals = [x.values.get(name) for x in lv]
+        vals = [_finite(x.values.get(name)) for x in lv]
         if vals[-1] is None or vals[-2] is None:
             continue
         p, source, po = order, "assumed", None
