@@ -193,7 +193,7 @@ Protocol = Annotated[
 # numerics.richardson: the default edge-count ratio between levels and number of levels. Three
 # levels because no one order holds for every observable (measured p from 0.8 to 3.6 at N =
 # 100-400; docs/validation.md "Convergence in N and dt"): the order is observed per
-# observable. Levels 100, 141, 200 cost about 1 + 1.7 + 2.6 = 5.3 runs of N = 100.
+# observable. Levels 100, 141, 199 cost about 1 + 1.7 + 2.6 = 5.3 runs of N = 100.
 RICHARDSON_RATIO = 2.0 ** 0.5
 RICHARDSON_LEVELS = 3
 
