@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from helix_cli.physics.contact import kernels as K
 from helix_cli.physics.contact.barrier import Barrier
 from helix_cli.physics.contact.segments import closest, distance_derivatives, gradient_of
 from helix_cli.physics.forces import LowRankJacobian
@@ -50,8 +51,17 @@ SKIN_RATIO = 1.0      # skin of the candidate search, in units of 2 r0 + d_hat (
 
 def _max_displacement(x: np.ndarray, c: np.ndarray) -> float:
     """Largest node distance between positions x and c (N, 3) [m]."""
+    if K.enabled():
+        return K.max_displacement(x, c)
     d = x - c
     return math.sqrt(float(np.max(np.einsum("ij,ij->i", d, d))))
+
+
+def _max_edge_length(x: np.ndarray) -> float:
+    """Longest edge of the positions x (N, 3) [m]."""
+    if K.enabled():
+        return K.max_edge_length(x)
+    return float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
 
 
 class SelfContact:
@@ -87,8 +97,13 @@ class SelfContact:
     def _rebuild(self, x: np.ndarray, lmax: float) -> None:
         """The Verlet list at x: far pairs with midpoints within the enlarged radius, and the
         smallest midpoint distance among them."""
-        mid = 0.5 * (x[:-1] + x[1:])
         radius = 2.0 * self.r0 + self.barrier.d_hat + lmax + self.skin
+        self._ref_x, self._ref_lmax = x.copy(), lmax
+        if K.enabled():             # the same pairs by a compiled sweep and prune
+            self._list = K.near_pairs(x, radius, self._s0, self.min_arc)
+            self._ref_dmin = K.min_pair_midpoint_distance(x, self._list)
+            return
+        mid = 0.5 * (x[:-1] + x[1:])
         pairs = cKDTree(mid).query_pairs(radius, output_type="ndarray")
         if pairs.size:
             pairs = np.sort(pairs, axis=1)
@@ -96,9 +111,29 @@ class SelfContact:
             pairs = pairs[self._s0[j] - self._s0[i + 1] >= self.min_arc]
             pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
         self._list = pairs.reshape(-1, 2).astype(np.int64)
-        self._ref_x, self._ref_lmax = x.copy(), lmax
         d = mid[self._list[:, 0]] - mid[self._list[:, 1]]
         self._ref_dmin = float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d), initial=np.inf)))
+
+    def _kept(self, x: np.ndarray):
+        """(pairs, l_max): the kept Verlet list (rebuilt if stale), a superset of the
+        candidates at x, and the longest edge at x [m]; or no pairs (and l_max None) when the
+        margins of candidate_pairs' doc show that none of them can be a candidate."""
+        st = self._step_ref
+        if st is not None and st[0].shape == x.shape and \
+                4.0 * _max_displacement(x, st[0]) < st[1] - st[2]:
+            return self._list[:0], None
+        c = self._ref_x
+        valid = False
+        if c is not None and c.shape == x.shape:
+            m = _max_displacement(x, c)
+            base = 2.0 * self.r0 + self.barrier.d_hat + self._ref_lmax
+            if m <= 0.25 * self.skin and 4.0 * m < self._ref_dmin - base:
+                return self._list[:0], None
+            valid = m <= 0.25 * self.skin
+        lmax = _max_edge_length(x)
+        if not valid:
+            self._rebuild(x, lmax)
+        return self._list, lmax
 
     def candidate_pairs(self, x: np.ndarray) -> np.ndarray:
         """(P, 2) edge pairs i < j that can be within d_hat, far enough apart along the rod
@@ -108,22 +143,7 @@ class SelfContact:
         and edge lengths changed by at most 2 m), the kept list holds every candidate while
         m <= skin / 4, and none of them is one while m < (d_min - 2 r0 - d_hat - l_max) / 4
         (d_min, l_max: smallest midpoint distance and longest edge at the search)."""
-        st = self._step_ref
-        if st is not None and st[0].shape == x.shape and \
-                4.0 * _max_displacement(x, st[0]) < st[1] - st[2]:
-            return self._list[:0]
-        c = self._ref_x
-        valid = False
-        if c is not None and c.shape == x.shape:
-            m = _max_displacement(x, c)
-            base = 2.0 * self.r0 + self.barrier.d_hat + self._ref_lmax
-            if m <= 0.25 * self.skin and 4.0 * m < self._ref_dmin - base:
-                return self._list[:0]
-            valid = m <= 0.25 * self.skin
-        lmax = float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
-        if not valid:
-            self._rebuild(x, lmax)
-        pairs = self._list
+        pairs, lmax = self._kept(x)
         if pairs.shape[0] == 0:
             return pairs
         i, j = pairs[:, 0], pairs[:, 1]
@@ -156,14 +176,36 @@ class SelfContact:
         return float(g.min()) if g.size else None
 
     def _active(self, x, geometry: bool = False):
-        """(pairs, gaps) of the pairs within d_hat (and with geometry their (d, s, t, u))."""
+        """(pairs, gaps) of the pairs within d_hat (and with geometry their (d, s, t, u), or
+        with the compiled kernels the force (N, 3) [N] and the blocks (P, 12, 12) [N/m])."""
         last = self._last
         if last is None or last[0].shape != x.shape or not np.array_equal(last[0], x):
-            pairs, g, geo = self._geometry(x)
-            on = g < self.barrier.d_hat
-            geo = None if geo is None else tuple(a[on] for a in geo)
-            last = self._last = (x.copy(), pairs[on], g[on], geo)
+            if K.enabled():
+                last = self._last = self._evaluate(x)
+            else:
+                pairs, g, geo = self._geometry(x)
+                on = g < self.barrier.d_hat
+                geo = None if geo is None else tuple(a[on] for a in geo)
+                last = self._last = (x.copy(), pairs[on], g[on], geo)
         return (last[1], last[2], last[3]) if geometry else (last[1], last[2])
+
+    def _evaluate(self, x):
+        """(x, active pairs, gaps, (force, blocks)) at x by the compiled kernel over the kept
+        Verlet list (kernels.self_contact); no pair in reach: nothing is evaluated."""
+        kept, _ = self._kept(x)
+        p = kept.shape[0]
+        if p == 0:
+            return (x.copy(), kept, np.zeros(0), None)
+        force = np.zeros(x.shape)
+        act = np.empty(p, dtype=np.int64)
+        gaps = np.empty(p)
+        blocks = np.empty((p, 12, 12))
+        na = K.self_contact(np.ascontiguousarray(x, dtype=float), kept, 2.0 * self.r0,
+                            self.barrier.d_hat, self.barrier.d_min, self.kappa, force, act,
+                            gaps, blocks)
+        if na == 0:
+            return (x.copy(), kept[:0], np.zeros(0), None)
+        return (x.copy(), kept[act[:na]], gaps[:na], (force, blocks[:na]))
 
     def pair_forces(self, x: np.ndarray):
         """(pairs (P, 2), magnitude (P,) [N] of the contact force of each active pair)."""
@@ -196,7 +238,7 @@ class SelfContact:
         the step's Newton iterates, which move little from x, skip the search while
         4 |x_iterate - x|_max < d_all - (2 r0 + d_hat + l_max(x))."""
         x = np.asarray(x, dtype=float)
-        lmax = float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
+        lmax = _max_edge_length(x)
         c = self._ref_x
         m = _max_displacement(x, c) if c is not None and c.shape == x.shape else math.inf
         if m > 0.25 * self.skin:
@@ -204,7 +246,9 @@ class SelfContact:
             m = 0.0
         pairs = self._list
         d_list = math.inf
-        if pairs.shape[0]:
+        if pairs.shape[0] and K.enabled():
+            d_list = K.min_pair_midpoint_distance(x, pairs)
+        elif pairs.shape[0]:
             mid = 0.5 * (x[:-1] + x[1:])
             dm = mid[pairs[:, 0]] - mid[pairs[:, 1]]
             d_list = math.sqrt(float(np.min(np.einsum("ij,ij->i", dm, dm))))
@@ -217,6 +261,9 @@ class SelfContact:
         pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
             return out
+        if K.enabled():
+            out += geo[0]
+            return out
         grad = gradient_of(*geo)
         _, db, _ = self.barrier(g)
         f = (-self.kappa * self._weight(pairs) * db)[:, None] * grad       # (P, 12)
@@ -225,14 +272,17 @@ class SelfContact:
         return out
 
     def jacobian(self, x_new: np.ndarray):
-        pairs, g = self._active(x_new)
+        pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
             return None
-        _, grad, hess = distance_derivatives(*self._ends(x_new, pairs))
-        _, db, d2b = self.barrier(g)
-        c = self.kappa * self._weight(pairs)
-        blocks = -(c * d2b)[:, None, None] * grad[:, :, None] * grad[:, None, :] \
-            - (c * db)[:, None, None] * hess                               # dF/dx (P, 12, 12)
+        if K.enabled():
+            blocks = geo[1]
+        else:
+            _, grad, hess = distance_derivatives(*self._ends(x_new, pairs))
+            _, db, d2b = self.barrier(g)
+            c = self.kappa * self._weight(pairs)
+            blocks = -(c * d2b)[:, None, None] * grad[:, :, None] * grad[:, None, :] \
+                - (c * db)[:, None, None] * hess                           # dF/dx (P, 12, 12)
         idx = self._coords(pairs)
         n = x_new.size
         if pairs.shape[0] <= self.low_rank_max_pairs:
@@ -255,8 +305,8 @@ class SelfContact:
         v = vec[p_of, :, col]                          # (k, 12) eigenvectors
         rows = idx[p_of]                               # (k, 12) their coordinates
         cols = np.broadcast_to(np.arange(k)[:, None], rows.shape)
-        np.add.at(left, (rows, cols), v * lam[p_of, col][:, None])
-        np.add.at(right, (cols, rows), v)
+        left[rows, cols] = v * lam[p_of, col][:, None]   # a column's 12 rows are distinct
+        right[cols, rows] = v
         return LowRankJacobian(left, right)
 
     def end_step(self, x_new, v_new) -> None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from helix_cli.physics.contact import kernels as K
 from helix_cli.physics.contact.barrier import Barrier
 from helix_cli.physics.fluid.wall import PlaneWall
 from helix_cli.physics.forces import BlockDiagonalJacobian
@@ -38,6 +39,7 @@ class WallContact:
         self.kappa = float(kappa)
         self._n = wall.normal.copy()
         self._nn = np.outer(self._n, self._n)
+        self._last = None         # (x, compiled result) of the last positions
 
     def gaps(self, x: np.ndarray) -> np.ndarray:
         """(N,) gap of each node's surface to the wall [m] (negative = penetration)."""
@@ -58,17 +60,46 @@ class WallContact:
         b, _, _ = self.barrier(self.gaps(x))
         return float(self.kappa * np.sum(self.weights * b))
 
+    def _far(self, x: np.ndarray) -> bool:
+        """True when every node is certainly farther than d_hat from the wall: the compiled
+        smallest height, with a margin of 1e-9 d_hat for its round-off against `gaps`."""
+        return K.min_height(x, self.wall.point, self._n) - self.r0 \
+            >= self.barrier.d_hat * (1.0 + 1e-9)
+
+    def _compiled(self, x: np.ndarray):
+        """(force (N, 3) [N], normal stiffness (N,) [N/m]) or None (no node within d_hat)
+        at x by kernels.wall_contact; the last positions' result is kept (force and
+        jacobian at one Newton iterate evaluate once)."""
+        last = self._last
+        if last is not None and last[0].shape == x.shape and np.array_equal(last[0], x):
+            return last[1]
+        out = None
+        if not self._far(x):
+            force, stiff = np.zeros(x.shape), np.empty(x.shape[0])
+            if K.wall_contact(x, self.wall.point, self._n, self.r0, self.barrier.d_hat,
+                              self.barrier.d_min, self.kappa, self.weights, force, stiff):
+                out = (force, stiff)
+        self._last = (x.copy(), out)
+        return out
+
     # --- ExternalForce ----------------------------------------------------------------------
     def begin_step(self, x, v, t, dt) -> None:
         pass
 
     def force(self, x_new: np.ndarray) -> np.ndarray:
+        if K.enabled():
+            r = self._compiled(np.ascontiguousarray(x_new, dtype=float))
+            return np.zeros(x_new.shape) if r is None else r[0].copy()
         g = self.gaps(x_new)
         if g.min(initial=np.inf) >= self.barrier.d_hat:       # the usual case: nothing near
             return np.zeros(x_new.shape)
         return self.normal_forces(x_new)[:, None] * self._n[None, :]
 
     def jacobian(self, x_new: np.ndarray):
+        if K.enabled():
+            r = self._compiled(np.ascontiguousarray(x_new, dtype=float))
+            return None if r is None else \
+                BlockDiagonalJacobian(r[1][:, None, None] * self._nn[None, :, :])
         g = self.gaps(x_new)
         active = g < self.barrier.d_hat
         if not np.any(active):
