@@ -57,7 +57,9 @@ def test_self_contact_kernel_matches_segments_and_barrier_in_every_case():
     act = np.empty(P, dtype=np.int64)
     gaps = np.empty(P)
     blocks = np.empty((P, 12, 12))
-    na = K.self_contact(x, pairs, two_r0, d_hat, bar.d_min, kappa, force, act, gaps, blocks)
+    lr_l, lr_lc, lr_rank = np.empty((P, 12, 5)), np.empty((P, 12, 5)), np.empty(P, np.int64)
+    na = K.self_contact(x, pairs, two_r0, d_hat, bar.d_min, kappa, force, act, gaps, blocks,
+                        lr_l, lr_lc, lr_rank)
     assert na == P and np.array_equal(act, np.arange(P)), f"{na} of {P} pairs active"
     err = np.max(np.abs(gaps - d_ref) / d_ref)
     assert err < 1e-14, f"gap: kernel vs segments.py relative error {err:.2e}"
@@ -66,9 +68,17 @@ def test_self_contact_kernel_matches_segments_and_barrier_in_every_case():
     scale = np.max(np.abs(blocks_ref), axis=(1, 2))
     err = np.max(np.max(np.abs(blocks - blocks_ref), axis=(1, 2)) / scale)
     assert err < 1e-10, f"Jacobian blocks: kernel vs NumPy relative error {err:.2e}"
+    # the analytic low-rank factors (rank <= 5 per pair) give the same blocks
+    assert np.all(lr_rank <= 5) and np.all(lr_rank >= 3), f"ranks {lr_rank.tolist()}"
+    left, right = K.low_rank_fill(pairs, lr_l, lr_lc, lr_rank, x.size)
+    dense = left @ right
+    for p in range(P):
+        c = (3 * np.repeat(4 * p + np.arange(4), 3) + np.tile(np.arange(3), 4))
+        err = np.max(np.abs(dense[np.ix_(c, c)] - blocks[p])) / scale[p]
+        assert err < 1e-10, f"pair {p}: low-rank factors vs block, relative error {err:.2e}"
     # beyond d_hat nothing is written
     na = K.self_contact(x, pairs, -d_hat, d_hat, bar.d_min, kappa, np.zeros(x.shape), act,
-                        gaps, blocks)
+                        gaps, blocks, lr_l, lr_lc, lr_rank)
     assert na == 0, f"{na} pairs active with every gap above d_hat"
 
 

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from helix_cli.physics.rod import kernels as _rod_kernels
 from helix_cli.physics.rod.kernels import njit
 
 _PAR = 1e-12          # segments.py: |e1 x e2|^2 below this fraction of |e1|^2 |e2|^2: parallel
@@ -25,8 +26,7 @@ _PAR = 1e-12          # segments.py: |e1 x e2|^2 below this fraction of |e1|^2 |
 
 def enabled() -> bool:
     """True when the compiled kernels are in use (the rod's switch)."""
-    from helix_cli.physics.rod import kernels
-    return kernels.ENABLED
+    return _rod_kernels.ENABLED
 
 
 # --- wall ---------------------------------------------------------------------------------
@@ -172,13 +172,19 @@ def barrier(d, d_hat, d_min):
 # --- self-contact: narrow phase, force and Jacobian blocks ---------------------------------
 
 @njit(cache=True, error_model="numpy")
-def self_contact(x, pairs, two_r0, d_hat, d_min, kappa, force, act, gaps, blocks):
+def self_contact(x, pairs, two_r0, d_hat, d_min, kappa, force, act, gaps, blocks, lr_l,
+                 lr_lc, lr_rank):
     """Active pairs of `pairs` (P, 2) at x (N, 3): for each pair with gap
     g = dist(segment i, segment j) - two_r0 < d_hat, its index into `pairs` (act), its gap
     (gaps [m]), its force -kappa b'(g) grad d added to force (N, 3) [N] and its 12 x 12 block
     dF/dx = -kappa (b'' grad d grad d^T + b' hess d) [N/m] (blocks); returns their count.
     Closest points, gradient and Hessian as segments.py (Ericson; envelope theorem; value
-    function F_xx - f_xy f_yy^-1 f_yx on the free parameters)."""
+    function F_xx - f_xy f_yy^-1 f_yx on the free parameters).
+
+    The block's factors of rank r <= 5 (lr_l (P, 12, 5), lr_lc (P, 12, 5), lr_rank (P,)):
+    block = L C L^T with L = [w (x) e_0, w (x) e_1, w (x) e_2, f_xs, f_xt (free ones)] and,
+    as grad d = sum_m uhat_m w (x) e_m, C = -kappa [(b'/d) I + (b'' - b'/d) uhat uhat^T] on
+    the first three and +kappa b'/(2 d) f_yy^-1 on the free parameters; lr_lc = L C."""
     na = 0
     w = np.empty(4)
     fx = np.empty(12)
@@ -238,6 +244,7 @@ def self_contact(x, pairs, two_r0, d_hat, d_min, kappa, force, act, gaps, blocks
                 H[r1, r2] = 2.0 * w[r1 // 3] * w[r2 // 3] if r1 % 3 == r2 % 3 else 0.0
         fs = 0.0 < s < 1.0
         ft = 0.0 < t < 1.0
+        iss, itt, ist = 0.0, 0.0, 0.0
         if fs and ft:
             yss, ytt, yst = 2.0 * a, 2.0 * e, -2.0 * b
             det = yss * ytt - yst * yst
@@ -261,6 +268,36 @@ def self_contact(x, pairs, two_r0, d_hat, d_min, kappa, force, act, gaps, blocks
             for r2 in range(12):
                 hess = H[r1, r2] * inv2d - fx[r1] * fx[r2] * inv4d3
                 blocks[na, r1, r2] = -kappa * (d2b * g12[r1] * g12[r2] + db * hess)
+        # low-rank factors L, L C of the block (see the doc)
+        for r1 in range(12):
+            for c5 in range(5):
+                lr_l[na, r1, c5] = 0.0
+                lr_lc[na, r1, c5] = 0.0
+        uh = (u0 / d, u1 / d, u2 / d)
+        for p in range(4):
+            for m in range(3):
+                lr_l[na, 3 * p + m, m] = w[p]
+                for c3 in range(3):
+                    cw = -kappa * (d2b - db / d) * uh[m] * uh[c3]
+                    if m == c3:
+                        cw -= kappa * db / d
+                    lr_lc[na, 3 * p + m, c3] = w[p] * cw
+        rk = 3
+        cm = kappa * db / (2.0 * d)
+        if fs and ft:
+            for r1 in range(12):
+                lr_l[na, r1, 3] = fxs[r1]
+                lr_l[na, r1, 4] = fxt[r1]
+                lr_lc[na, r1, 3] = cm * (fxs[r1] * iss + fxt[r1] * ist)
+                lr_lc[na, r1, 4] = cm * (fxs[r1] * ist + fxt[r1] * itt)
+            rk = 5
+        elif fs or ft:
+            for r1 in range(12):
+                v = fxs[r1] if fs else fxt[r1]
+                lr_l[na, r1, 3] = v
+                lr_lc[na, r1, 3] = cm * v * (iss if fs else itt)
+            rk = 4
+        lr_rank[na] = rk
         act[na] = k
         gaps[na] = g
         na += 1
@@ -289,3 +326,26 @@ def wall_contact(x, point, normal, r0, d_hat, d_min, kappa, weights, force, stif
         stiff[i] = -kappa * weights[i] * d2b
         na += 1
     return na
+
+
+@njit(cache=True, error_model="numpy")
+def low_rank_fill(pairs, lr_l, lr_lc, lr_rank, n):
+    """(left (n, R), right (R, n)) with left @ right = sum_p E_p L_p C_p L_p^T E_p^T over the
+    active pairs (P, 2) (E_p: the selection of the pair's 12 coordinates; R = sum of ranks)."""
+    R = 0
+    for p in range(pairs.shape[0]):
+        R += lr_rank[p]
+    left = np.zeros((n, R))
+    right = np.zeros((R, n))
+    col = 0
+    for p in range(pairs.shape[0]):
+        i, j = pairs[p, 0], pairs[p, 1]
+        nodes = (i, i + 1, j, j + 1)
+        for c5 in range(lr_rank[p]):
+            for q in range(4):
+                for m in range(3):
+                    row = 3 * nodes[q] + m
+                    left[row, col] = lr_lc[p, 3 * q + m, c5]
+                    right[col, row] = lr_l[p, 3 * q + m, c5]
+            col += 1
+    return left, right

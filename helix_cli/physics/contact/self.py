@@ -200,12 +200,15 @@ class SelfContact:
         act = np.empty(p, dtype=np.int64)
         gaps = np.empty(p)
         blocks = np.empty((p, 12, 12))
+        lr_l, lr_lc = np.empty((p, 12, 5)), np.empty((p, 12, 5))
+        lr_rank = np.empty(p, dtype=np.int64)
         na = K.self_contact(np.ascontiguousarray(x, dtype=float), kept, 2.0 * self.r0,
                             self.barrier.d_hat, self.barrier.d_min, self.kappa, force, act,
-                            gaps, blocks)
+                            gaps, blocks, lr_l, lr_lc, lr_rank)
         if na == 0:
             return (x.copy(), kept[:0], np.zeros(0), None)
-        return (x.copy(), kept[act[:na]], gaps[:na], (force, blocks[:na]))
+        return (x.copy(), kept[act[:na]], gaps[:na],
+                (force, blocks[:na], (lr_l[:na], lr_lc[:na], lr_rank[:na])))
 
     def pair_forces(self, x: np.ndarray):
         """(pairs (P, 2), magnitude (P,) [N] of the contact force of each active pair)."""
@@ -256,7 +259,16 @@ class SelfContact:
         self._step_ref = (x.copy(), min(d_list, d_rest),
                           2.0 * self.r0 + self.barrier.d_hat + lmax)
 
+    def _quiet(self, x: np.ndarray) -> bool:
+        """True when the step's margin (begin_step) shows that no pair can be within reach
+        at x: one compiled displacement check, no cache look-up (kernels only)."""
+        st = self._step_ref
+        return K.enabled() and st is not None and st[0].shape == x.shape and \
+            4.0 * K.max_displacement(x, st[0]) < st[1] - st[2]
+
     def force(self, x_new: np.ndarray) -> np.ndarray:
+        if self._quiet(x_new):
+            return np.zeros(x_new.shape)
         out = np.zeros(x_new.shape)
         pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
@@ -272,6 +284,8 @@ class SelfContact:
         return out
 
     def jacobian(self, x_new: np.ndarray):
+        if self._quiet(x_new):
+            return None
         pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
             return None
@@ -286,6 +300,8 @@ class SelfContact:
         idx = self._coords(pairs)
         n = x_new.size
         if pairs.shape[0] <= self.low_rank_max_pairs:
+            if K.enabled():             # the blocks' analytic factors (kernels.self_contact)
+                return LowRankJacobian(*K.low_rank_fill(pairs, *geo[2], n))
             return self._low_rank(blocks, idx, n)
         rows = np.broadcast_to(idx[:, :, None], blocks.shape).reshape(-1)
         cols = np.broadcast_to(idx[:, None, :], blocks.shape).reshape(-1)

@@ -70,15 +70,16 @@ class WallContact:
         """(force (N, 3) [N], normal stiffness (N,) [N/m]) or None (no node within d_hat)
         at x by kernels.wall_contact; the last positions' result is kept (force and
         jacobian at one Newton iterate evaluate once)."""
+        if self._far(x):
+            return None
         last = self._last
         if last is not None and last[0].shape == x.shape and np.array_equal(last[0], x):
             return last[1]
         out = None
-        if not self._far(x):
-            force, stiff = np.zeros(x.shape), np.empty(x.shape[0])
-            if K.wall_contact(x, self.wall.point, self._n, self.r0, self.barrier.d_hat,
-                              self.barrier.d_min, self.kappa, self.weights, force, stiff):
-                out = (force, stiff)
+        force, stiff = np.zeros(x.shape), np.empty(x.shape[0])
+        if K.wall_contact(x, self.wall.point, self._n, self.r0, self.barrier.d_hat,
+                          self.barrier.d_min, self.kappa, self.weights, force, stiff):
+            out = (force, stiff)
         self._last = (x.copy(), out)
         return out
 
