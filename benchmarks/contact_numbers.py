@@ -139,18 +139,19 @@ def _time_steps(st, t0, dt, n):
                 setattr(f, name, timed)
     it0 = st.newton_iterations
     xs = []
+    cuts = 0
     t = time.perf_counter()
     for k in range(n):
-        st.step(t0 + k * dt, dt)
+        cuts += st.step(t0 + k * dt, dt).cuts
         xs.append(st.rod.positions().copy())
     ms = (time.perf_counter() - t) / n * 1e3
-    return ms, (st.newton_iterations - it0) / n, xs, inside[0] / n * 1e3
+    return ms, (st.newton_iterations - it0) / n, xs, inside[0] / n * 1e3, cuts
 
 
 def _compare(label, variants, t0, dt, n):
     """Time each (name, stepper) REPEATS times, interleaved; print ms/step and the ratio to
     the first variant."""
-    best = {name: (np.inf, 0.0, None, 0.0) for name, _ in variants}
+    best = {name: (np.inf, 0.0, None, 0.0, 0) for name, _ in variants}
     for _ in range(REPEATS):
         for name, st in variants:
             r = _time_steps(st, t0, dt, n)
@@ -158,10 +159,11 @@ def _compare(label, variants, t0, dt, n):
                 best[name] = r
     base, base_its = best[variants[0][0]][0], best[variants[0][0]][1]
     for name, _ in variants:
-        ms, its, _, inside = best[name]
+        ms, its, _, inside, cuts = best[name]
         print(f"step-cost: {label}: {name:<26s} {ms:7.2f} ms/step  {its:.2f} Newton it/step  "
-              f"ratio {ms / base:.3f} (Newton iterations x{its / base_its:.3f}); in the contact "
-              f"terms {inside:.2f} ms/step = {inside / ms:.1%} of the step")
+              f"ratio {ms / base:.3f} (Newton iterations x{its / base_its:.3f}, counting "
+              f"those of failed attempts; {cuts} dt cuts); in the contact terms {inside:.3f} "
+              f"ms/step = {inside / ms:.2%} of the step")
     return best
 
 

@@ -35,6 +35,7 @@ from threadpoolctl import threadpool_limits
 from helix_cli import measurements as meas
 from helix_cli.integrator import ImplicitEuler, StaticSolver
 from helix_cli.physics.contact.barrier import Barrier
+from helix_cli.physics.contact.friction import WallFriction
 from helix_cli.physics.contact.self import SelfContact
 from helix_cli.physics.contact.wall import WallContact
 from helix_cli.physics.fluid.coupling import HydrodynamicDrag, auto_dt, make_model
@@ -82,11 +83,12 @@ class Loads:
     spin: SpinDrag | None = None
     wall_contact: WallContact | None = None
     self_contact: SelfContact | None = None
+    wall_friction: WallFriction | None = None
 
     @property
     def all(self) -> list[ExternalForce]:
-        return [self.gravity, self.fluid] + [c for c in (self.wall_contact, self.self_contact)
-                                             if c is not None]
+        return [self.gravity, self.fluid] + [c for c in (self.wall_contact, self.self_contact,
+                                                         self.wall_friction) if c is not None]
 
 
 def contact_reference_load(spec: SimulationSpec) -> float:
@@ -128,7 +130,19 @@ def build_loads(spec: SimulationSpec, rod: DiscreteRod) -> Loads:
     spin = (SpinDrag(rod, spec.fluid.viscosity, spec.numerics.coupling)
             if spec.numerics.rotational_drag else None)
     wall, own = build_contacts(spec, rod)
-    return Loads(Gravity(rod, spec.fluid.density, spec.fluid.gravity), drag, spin, wall, own)
+    return Loads(Gravity(rod, spec.fluid.density, spec.fluid.gravity), drag, spin, wall, own,
+                 build_friction(spec, wall))
+
+
+def build_friction(spec: SimulationSpec, wall: WallContact | None) -> WallFriction | None:
+    """The wall's Coulomb friction (numerics.wall_friction = mu_f > 0 and wall contact on),
+    mollified below eps_v = friction_velocity_ratio * w_ref / (4 pi mu) [m/s]: the speed at
+    which the Stokes drag per unit length equals the contact's reference load."""
+    num = spec.numerics
+    if wall is None or num.wall_friction <= 0.0:
+        return None
+    v_ref = contact_reference_load(spec) / (4.0 * math.pi * spec.fluid.viscosity)
+    return WallFriction(wall, num.wall_friction, num.friction_velocity_ratio * v_ref)
 
 
 def max_omega(spec: SimulationSpec) -> float:

@@ -79,3 +79,40 @@ def test_contact_settings_are_validated_and_reach_the_numerics():
     n = resolve_text(yaml.safe_dump(data)).points[0].numerics
     assert (n.wall_contact, n.self_contact, n.contact_distance_ratio,
             n.contact_rest_gap_ratio) == (False, True, 0.8, 0.2)
+
+
+def test_wall_friction_setting_keeps_run_keys_and_reaches_the_loads():
+    """wall.friction (default 0): writing 0 keeps the run_key and builds no friction; mu_f > 0
+    is other physics (its own run_key) and builds a WallFriction with eps_v from
+    numerics.friction_velocity_ratio; friction without wall contact, or negative, is an error
+    naming the field."""
+    import pytest
+
+    from helix_cli import driver
+    from helix_cli.config.errors import ConfigError
+    from helix_cli.physics.contact.friction import WallFriction
+
+    def plan(wall=None, numerics=None):
+        data = yaml.safe_load((ROOT / "experiments" / "quickstart.yaml").read_text())
+        data["wall"].update(wall or {})
+        data["numerics"].update(numerics or {})
+        return build_experiment(resolve_text(yaml.safe_dump(data)))[0]
+
+    default = plan()
+    zero = plan({"friction": 0.0}, {"friction_velocity_ratio": 0.05})
+    assert zero.run_key == default.run_key, "friction 0 (any mollifier) must keep the run_key"
+    on = plan({"friction": 0.3})
+    assert on.run_key != default.run_key, "wall.friction 0.3 is other physics: its own run_key"
+    slow = plan({"friction": 0.3}, {"friction_velocity_ratio": 0.05})
+    assert slow.run_key != on.run_key, "the mollifier speed enters the run_key with friction"
+    rod = driver.build_rod(on.spec)
+    assert driver.build_loads(default.spec, rod).wall_friction is None
+    fr = driver.build_loads(slow.spec, rod).wall_friction
+    assert isinstance(fr, WallFriction) and fr.mu_f == 0.3
+    v_ref = driver.contact_reference_load(slow.spec) / (4 * np.pi * slow.spec.fluid.viscosity)
+    assert fr.eps_v == pytest.approx(0.05 * v_ref, rel=1e-12), f"eps_v {fr.eps_v} vs {0.05 * v_ref}"
+    for wall, field in (({"friction": 0.3, "contact": False}, "friction"),
+                        ({"friction": -0.1}, "friction")):
+        with pytest.raises(ConfigError) as info:
+            plan(wall)
+        assert f"wall.{field}" in str(info.value) or field in str(info.value), str(info.value)

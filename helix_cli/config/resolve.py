@@ -347,7 +347,8 @@ def _resolve_numerics(ctx: _Ctx, nc: S.NumericsConfig, rod: RodParams | None,
         rotational_drag=nc.rotational_drag,
         contact_distance_ratio=nc.contact_distance_ratio,
         contact_rest_gap_ratio=nc.contact_rest_gap_ratio,
-        contact_min_gap_ratio=nc.contact_min_gap_ratio, rss_blob_ratio=nc.rss_blob_ratio,
+        contact_min_gap_ratio=nc.contact_min_gap_ratio,
+        friction_velocity_ratio=nc.friction_velocity_ratio, rss_blob_ratio=nc.rss_blob_ratio,
         rss_subdivisions=nc.rss_subdivisions, lsbt_image_floor=nc.lsbt_image_floor,
         rss_form=nc.rss_form)
     if not nc.contact_min_gap_ratio <= nc.contact_rest_gap_ratio < nc.contact_distance_ratio:
@@ -453,8 +454,15 @@ def _resolve_point(point: SweepPoint, lines: LineMap, multi: bool):
     numerics = dataclasses.replace(
         numerics, wall_contact=True if cfg.wall is None else cfg.wall.contact,
         self_contact=True if cfg.rod is None else cfg.rod.self_contact,
+        wall_friction=0.0 if cfg.wall is None else cfg.wall.friction,
         # without a wall the image floor changes nothing: keep it out of the run_key
         lsbt_image_floor=numerics.lsbt_image_floor if wall is not None else 0.0)
+    if numerics.wall_friction == 0.0:          # the mollifier changes nothing without friction
+        numerics = dataclasses.replace(
+            numerics, friction_velocity_ratio=NumericsParams.friction_velocity_ratio)
+    elif not numerics.wall_contact:
+        ctx.error(("wall", "friction"), numerics.wall_friction, "0 with wall.contact: false",
+                  "friction needs the wall's contact force (wall.contact: true)")
     output = _resolve_output(ctx, cfg.output, scales, proto and proto.duration)
     re = None
     if rod is not None and proto is not None:

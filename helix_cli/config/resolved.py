@@ -283,7 +283,8 @@ class ResolvedPoint:
 # existing run keeps its run_key.
 _LATER_NUMERICS = ("local_term", "rotational_drag", "wall_contact", "self_contact",
                    "contact_distance_ratio", "contact_rest_gap_ratio", "contact_min_gap_ratio",
-                   "rss_blob_ratio", "rss_subdivisions", "lsbt_image_floor", "rss_form")
+                   "rss_blob_ratio", "rss_subdivisions", "lsbt_image_floor", "rss_form",
+                   "wall_friction", "friction_velocity_ratio")
 
 
 def _non_default_numerics(n: NumericsParams) -> dict:

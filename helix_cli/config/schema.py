@@ -99,6 +99,11 @@ class WallConfig(_Strict):
         True, description="barrier contact of the rod's surface with the wall (docs/model.md, "
                           "Contact); false = no contact model: the run stops when a node comes "
                           "closer than r0 to the wall (stopped = 'wall_contact')")
+    friction: float = Field(
+        0.0, ge=0, le=10,
+        description="Coulomb friction coefficient mu_f of the wall on the rod (lagged, "
+                    "smoothed; docs/model.md, Friction); 0 = frictionless (default); needs "
+                    "contact: true")
 
 
 class ConstantProtocol(_Strict):
@@ -222,6 +227,11 @@ class NumericsConfig(_Strict):
     contact_min_gap_ratio: float = Field(
         0.01, gt=0, description="d_min / r0: below it the barrier is its C2 quadratic "
                                 "extension (finite force at d <= 0); <= contact_rest_gap_ratio")
+    friction_velocity_ratio: float = Field(
+        0.01, gt=0, le=1,
+        description="wall.friction: eps_v / v_ref, the slip speed below which friction is "
+                    "smoothed (a node 'sticks' slower than eps_v); v_ref = w_ref / (4 pi mu), "
+                    "the rim speed omega_max r_h or the settling speed, whichever is larger")
     rss_blob_ratio: float = Field(
         DEFAULT_RSS_BLOB_RATIO, gt=0, le=100,
         description="hydrodynamics 'rss': blob size eps = rss_blob_ratio * r0 (default sqrt(e): "

@@ -161,6 +161,10 @@ class NumericsParams:
     contact_rest_gap_ratio: d_ref / r0, the gap at which the barrier carries the reference
         load (driver.build_contacts).
     contact_min_gap_ratio: d_min / r0, below which the barrier is its C2 quadratic extension.
+    wall_friction: Coulomb friction coefficient mu_f of the wall on the rod (YAML
+        wall.friction; 0 = none; physics/contact/friction.py, needs wall_contact).
+    friction_velocity_ratio: eps_v / v_ref, the slip speed below which friction is mollified,
+        v_ref = w_ref / (4 pi mu) (driver.build_contacts).
     rss_blob_ratio: blob size of 'rss' over the rod radius, eps = rss_blob_ratio * r0.
     rss_subdivisions: sub-intervals per edge of the line quadrature of 'rss' (1 = one blob
         per node; more when the edges are longer than eps, physics/fluid/rss.py).
@@ -193,6 +197,8 @@ class NumericsParams:
     contact_distance_ratio: float = 0.5
     contact_rest_gap_ratio: float = 0.1
     contact_min_gap_ratio: float = 0.01
+    wall_friction: float = 0.0
+    friction_velocity_ratio: float = 0.01
     rss_blob_ratio: float = DEFAULT_RSS_BLOB_RATIO
     rss_subdivisions: int = 1
     lsbt_image_floor: float = 0.0
