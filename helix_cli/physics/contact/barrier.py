@@ -10,7 +10,7 @@ without a line search can step to d <= 0, where the log is undefined; below d_mi
 
 so force and Jacobian stay finite (and b is C2 at d_min): a convex quadratic penalty that
 keeps pushing out with growing force.  A contact energy is kappa * weight * b(d): at the wall
-kappa [N/m^3] is per unit length and weight the node's Voronoi length [m]; between two edges
+kappa [N/m^2] is per unit length and weight the node's Voronoi length [m]; between two edges
 kappa [N/m] is per pair and weight 1.
 """
 
@@ -62,7 +62,7 @@ class Barrier:
 
     def stiffness(self, load_per_length: float, d_ref: float) -> float:
         """kappa such that the barrier force -kappa b'(d_ref) equals the load at the gap d_ref
-        (d_min <= d_ref < d_hat): kappa [N/m^3] for a load per unit length [N/m], kappa [N/m]
+        (d_min <= d_ref < d_hat): kappa [N/m^2] for a load per unit length [N/m], kappa [N/m]
         for a force [N]."""
         if not self.d_min <= d_ref < self.d_hat:
             raise ValueError(f"reference gap {d_ref!r} outside [d_min, d_hat) = "

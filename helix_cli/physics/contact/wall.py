@@ -27,7 +27,7 @@ class WallContact:
     """Barrier contact of a rod of radius r0 [m] with `wall` (PlaneWall).
 
     weights: (N,) length of each node [m] (the rest Voronoi lengths, rod.node_length);
-    kappa: barrier stiffness [N/m^3] (Barrier.stiffness).
+    kappa: barrier stiffness [N/m^2] (Barrier.stiffness).
     """
 
     def __init__(self, wall: PlaneWall, r0: float, weights: np.ndarray, barrier: Barrier,
