@@ -92,6 +92,7 @@ class SelfContact:
         self._step_ref = None     # (x at the step's start, d_all, 2 r0 + d_hat + l_max): begin_step
         self._list = np.zeros((0, 2), dtype=np.int64)
         self._last = None         # (x, pairs, gaps) of the last _active call
+        self._buffers = None      # the compiled kernel's per-pair outputs (_evaluate)
 
     # --- geometry ------------------------------------------------------------------------
     def _rebuild(self, x: np.ndarray, lmax: float) -> None:
@@ -114,12 +115,12 @@ class SelfContact:
         d = mid[self._list[:, 0]] - mid[self._list[:, 1]]
         self._ref_dmin = float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d), initial=np.inf)))
 
-    def _kept(self, x: np.ndarray):
+    def _kept(self, x: np.ndarray, step_margin: bool = True):
         """(pairs, l_max): the kept Verlet list (rebuilt if stale), a superset of the
         candidates at x, and the longest edge at x [m]; or no pairs (and l_max None) when the
         margins of candidate_pairs' doc show that none of them can be a candidate."""
         st = self._step_ref
-        if st is not None and st[0].shape == x.shape and \
+        if step_margin and st is not None and st[0].shape == x.shape and \
                 4.0 * _max_displacement(x, st[0]) < st[1] - st[2]:
             return self._list[:0], None
         c = self._ref_x
@@ -192,23 +193,26 @@ class SelfContact:
     def _evaluate(self, x):
         """(x, active pairs, gaps, (force, blocks)) at x by the compiled kernel over the kept
         Verlet list (kernels.self_contact); no pair in reach: nothing is evaluated."""
-        kept, _ = self._kept(x)
+        kept, _ = self._kept(x, step_margin=False)     # force/jacobian checked it (_quiet)
         p = kept.shape[0]
         if p == 0:
             return (x.copy(), kept, np.zeros(0), None)
+        buf = self._buffers
+        if buf is None or buf[0].shape[0] < p:          # per-pair outputs, reused
+            cap = max(p, 16)
+            buf = self._buffers = (np.empty(cap, dtype=np.int64), np.empty(cap),
+                                   np.empty((cap, 12, 12)), np.empty((cap, 12, 5)),
+                                   np.empty((cap, 12, 5)), np.empty(cap, dtype=np.int64))
+        act, gaps, blocks, lr_l, lr_lc, lr_rank = buf
         force = np.zeros(x.shape)
-        act = np.empty(p, dtype=np.int64)
-        gaps = np.empty(p)
-        blocks = np.empty((p, 12, 12))
-        lr_l, lr_lc = np.empty((p, 12, 5)), np.empty((p, 12, 5))
-        lr_rank = np.empty(p, dtype=np.int64)
         na = K.self_contact(np.ascontiguousarray(x, dtype=float), kept, 2.0 * self.r0,
                             self.barrier.d_hat, self.barrier.d_min, self.kappa, force, act,
                             gaps, blocks, lr_l, lr_lc, lr_rank)
         if na == 0:
             return (x.copy(), kept[:0], np.zeros(0), None)
-        return (x.copy(), kept[act[:na]], gaps[:na],
-                (force, blocks[:na], (lr_l[:na], lr_lc[:na], lr_rank[:na])))
+        return (x.copy(), kept[act[:na]], gaps[:na].copy(),
+                (force, blocks[:na].copy(), (lr_l[:na].copy(), lr_lc[:na].copy(),
+                                             lr_rank[:na].copy())))
 
     def pair_forces(self, x: np.ndarray):
         """(pairs (P, 2), magnitude (P,) [N] of the contact force of each active pair)."""
@@ -274,8 +278,7 @@ class SelfContact:
         if pairs.shape[0] == 0:
             return out
         if K.enabled():
-            out += geo[0]
-            return out
+            return geo[0].copy()
         grad = gradient_of(*geo)
         _, db, _ = self.barrier(g)
         f = (-self.kappa * self._weight(pairs) * db)[:, None] * grad       # (P, 12)
