@@ -167,6 +167,33 @@ def _compare(label, variants, t0, dt, n):
     return best
 
 
+def _isolated(st, loads, t0, dt, ms_step, its):
+    """The contact terms' calls of one inactive step (begin_step, force at each Newton
+    iterate, one jacobian, end_step), timed alone (timeit, fastest of 7) on copies at the
+    step's start: their cost without the timing wrappers, against the step without contact."""
+    st = copy.deepcopy(st)
+    x = st.rod.positions()
+    terms = [f for f in st.forces if isinstance(f, (WallContact, SelfContact))]
+    n_force = int(round(its)) + 1
+
+    def one_step():
+        for f in terms:
+            f.begin_step(x, x, t0, dt)
+        for k in range(n_force):
+            xi = x + (1e-9 * (k + 1))
+            for f in terms:
+                f.force(xi)
+        for f in terms:
+            f.jacobian(xi)
+            f.end_step(xi, xi)
+
+    n = 2000
+    us = min(timeit.repeat(one_step, number=n, repeat=7)) / n * 1e6
+    print(f"step-cost: inactive: the contact calls of one step alone ({n_force} force, 1 "
+          f"jacobian per term): {us:.1f} us = {us / (ms_step * 1e3):.2%} of the step without "
+          f"contact ({ms_step:.2f} ms)")
+
+
 def _active(loads, x):
     """(wall nodes, self pairs) with an active barrier at positions x."""
     return (int(np.sum(loads.wall_contact.normal_forces(x) > 0)),
@@ -191,12 +218,16 @@ def step_cost(n_steps: int = 60) -> None:
               f"{float(np.min(loads_on.wall_contact.gaps(x))) / r0:.2f} r0 (d_hat "
               f"{loads_on.wall_contact.barrier.d_hat / r0:.2f} r0), self_gap "
               f"{(loads_on.self_contact.min_gap(x) or float('nan')) / r0:.2f} r0")
-        best = _compare("inactive", [("contact off", off), ("contact on, inactive", on)],
+        best = _compare("inactive", [("contact off", off), ("contact on, inactive", on),
+                                     ("contact off (again)", copy.deepcopy(off))],
                         t0, dt, n_steps)
         xa, xb = best["contact off"][2], best["contact on, inactive"][2]
         same = all(a.tobytes() == b.tobytes() for a, b in zip(xa, xb))
         print(f"step-cost: inactive: positions bitwise identical at every step: {same}; "
-              f"steps with an active barrier: {sum(any(_active(loads_on, y)) for y in xb)}")
+              f"steps with an active barrier: {sum(any(_active(loads_on, y)) for y in xb)}; "
+              f"noise floor: the same stepper twice differs by "
+              f"{best['contact off (again)'][0] / best['contact off'][0] - 1:+.1%}")
+        _isolated(on, loads_on, t0, dt, best["contact off"][0], best["contact off"][1])
 
         data = yaml.safe_load((ROOT / "experiments" / "postbuckling.yaml").read_text())
         data.pop("sweep", None)
