@@ -38,6 +38,7 @@ sys.path.insert(0, str(ROOT))
 from helix_cli import driver  # noqa: E402
 from helix_cli.config.resolve import resolve_text  # noqa: E402
 from helix_cli.integrator import ImplicitEuler  # noqa: E402
+from helix_cli.physics.contact import kernels as K  # noqa: E402
 from helix_cli.physics.contact.barrier import Barrier  # noqa: E402
 from helix_cli.physics.contact.self import SelfContact  # noqa: E402
 from helix_cli.physics.contact.wall import WallContact  # noqa: E402
@@ -249,6 +250,17 @@ def step_cost(n_steps: int = 60) -> None:
             best = _compare(f"active ({what})", [("contact off (same state)",
                                                   _without_contact(st)),
                                                  ("contact on, active", st)], t, dt, n_steps)
+            if what == "self":          # the compiled contact terms against their NumPy path
+                K.use_numpy_reference(True)
+                try:
+                    _, _, x_ref, _, _ = _time_steps(st, t, dt, n_steps)
+                finally:
+                    K.use_numpy_reference(False)
+                dx = max(float(np.max(np.abs(a - b))) for a, b in
+                         zip(best["contact on, active"][2], x_ref))
+                print(f"step-cost: active (self): positions with the compiled contact kernels "
+                      f"vs their NumPy reference (the code before them), largest difference "
+                      f"over the {n_steps} steps: {dx:.2e} m = {dx / spec.rod.cross_section_radius:.1e} r0")
             acts = [_active(loads, y) for y in best["contact on, active"][2]]
             print(f"step-cost: active ({what}): of the {n_steps} steps with contact on, "
                   f"{sum(a[0] > 0 for a in acts)} have wall nodes and "

@@ -24,9 +24,20 @@ from helix_cli.physics.rod.kernels import njit
 _PAR = 1e-12          # segments.py: |e1 x e2|^2 below this fraction of |e1|^2 |e2|^2: parallel
 
 
+_NUMPY_ONLY = False    # use_numpy_reference: the contact terms alone on their NumPy path
+
+
 def enabled() -> bool:
-    """True when the compiled kernels are in use (the rod's switch)."""
-    return _rod_kernels.ENABLED
+    """True when the compiled contact kernels are in use (the rod's switch, HELIX_KERNELS,
+    unless use_numpy_reference(True))."""
+    return _rod_kernels.ENABLED and not _NUMPY_ONLY
+
+
+def use_numpy_reference(on: bool) -> None:
+    """Evaluate the contact terms by their NumPy reference while the rod keeps its kernels
+    (benchmarks and tests compare the two)."""
+    global _NUMPY_ONLY
+    _NUMPY_ONLY = bool(on)
 
 
 # --- wall ---------------------------------------------------------------------------------
