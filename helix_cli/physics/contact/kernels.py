@@ -57,6 +57,18 @@ def min_height(x, point, normal):
 # --- displacements, edge lengths ----------------------------------------------------------
 
 @njit(cache=True, error_model="numpy")
+def same(a, b):
+    """True when the positions a and b (N, 3) are equal element by element (the caches' key)."""
+    if a.shape != b.shape:
+        return False
+    for i in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            if a[i, c] != b[i, c]:
+                return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def max_displacement(x, c):
     """Largest node distance between positions x and c (N, 3) [m]."""
     m = 0.0

@@ -91,7 +91,7 @@ class SelfContact:
         self._ref_dmin = 0.0
         self._step_ref = None     # (x at the step's start, d_all, 2 r0 + d_hat + l_max): begin_step
         self._list = np.zeros((0, 2), dtype=np.int64)
-        self._last = None         # (x, pairs, gaps) of the last _active call
+        self._last = None         # (x, pairs, gaps, geometry, compiled?) of the last _active
         self._buffers = None      # the compiled kernel's per-pair outputs (_evaluate)
 
     # --- geometry ------------------------------------------------------------------------
@@ -180,23 +180,27 @@ class SelfContact:
         """(pairs, gaps) of the pairs within d_hat (and with geometry their (d, s, t, u), or
         with the compiled kernels the force (N, 3) [N] and the blocks (P, 12, 12) [N/m])."""
         last = self._last
-        if last is None or last[0].shape != x.shape or not np.array_equal(last[0], x):
-            if K.enabled():
-                last = self._last = self._evaluate(x)
-            else:
-                pairs, g, geo = self._geometry(x)
-                on = g < self.barrier.d_hat
-                geo = None if geo is None else tuple(a[on] for a in geo)
-                last = self._last = (x.copy(), pairs[on], g[on], geo)
+        compiled = K.enabled()
+        if last is not None and last[4] != compiled:       # the other path's cache
+            last = None
+        if compiled:
+            if last is None or not K.same(last[0], x):
+                last = self._last = self._evaluate(np.ascontiguousarray(x, dtype=float))
+        elif last is None or last[0].shape != x.shape or not np.array_equal(last[0], x):
+            pairs, g, geo = self._geometry(x)
+            on = g < self.barrier.d_hat
+            geo = None if geo is None else tuple(a[on] for a in geo)
+            last = self._last = (x.copy(), pairs[on], g[on], geo, False)
         return (last[1], last[2], last[3]) if geometry else (last[1], last[2])
 
     def _evaluate(self, x):
-        """(x, active pairs, gaps, (force, blocks)) at x by the compiled kernel over the kept
-        Verlet list (kernels.self_contact); no pair in reach: nothing is evaluated."""
+        """(x, active pairs, gaps, (force, blocks, low-rank factors), True) at x by the
+        compiled kernel over the kept Verlet list (kernels.self_contact); no pair in reach:
+        nothing is evaluated."""
         kept, _ = self._kept(x, step_margin=False)     # force/jacobian checked it (_quiet)
         p = kept.shape[0]
         if p == 0:
-            return (x.copy(), kept, np.zeros(0), None)
+            return (x.copy(), kept, np.zeros(0), None, True)
         buf = self._buffers
         if buf is None or buf[0].shape[0] < p:          # per-pair outputs, reused
             cap = max(p, 16)
@@ -209,10 +213,10 @@ class SelfContact:
                             self.barrier.d_hat, self.barrier.d_min, self.kappa, force, act,
                             gaps, blocks, lr_l, lr_lc, lr_rank)
         if na == 0:
-            return (x.copy(), kept[:0], np.zeros(0), None)
+            return (x.copy(), kept[:0], np.zeros(0), None, True)
         return (x.copy(), kept[act[:na]], gaps[:na].copy(),
                 (force, blocks[:na].copy(), (lr_l[:na].copy(), lr_lc[:na].copy(),
-                                             lr_rank[:na].copy())))
+                                             lr_rank[:na].copy())), True)
 
     def pair_forces(self, x: np.ndarray):
         """(pairs (P, 2), magnitude (P,) [N] of the contact force of each active pair)."""
@@ -300,11 +304,12 @@ class SelfContact:
             c = self.kappa * self._weight(pairs)
             blocks = -(c * d2b)[:, None, None] * grad[:, :, None] * grad[:, None, :] \
                 - (c * db)[:, None, None] * hess                           # dF/dx (P, 12, 12)
-        idx = self._coords(pairs)
         n = x_new.size
+        if pairs.shape[0] <= self.low_rank_max_pairs and K.enabled():
+            # the blocks' analytic factors (kernels.self_contact)
+            return LowRankJacobian(*K.low_rank_fill(pairs, *geo[2], n))
+        idx = self._coords(pairs)
         if pairs.shape[0] <= self.low_rank_max_pairs:
-            if K.enabled():             # the blocks' analytic factors (kernels.self_contact)
-                return LowRankJacobian(*K.low_rank_fill(pairs, *geo[2], n))
             return self._low_rank(blocks, idx, n)
         rows = np.broadcast_to(idx[:, :, None], blocks.shape).reshape(-1)
         cols = np.broadcast_to(idx[:, None, :], blocks.shape).reshape(-1)

@@ -73,7 +73,7 @@ class WallContact:
         if self._far(x):
             return None
         last = self._last
-        if last is not None and last[0].shape == x.shape and np.array_equal(last[0], x):
+        if last is not None and K.same(last[0], x):
             return last[1]
         out = None
         force, stiff = np.zeros(x.shape), np.empty(x.shape[0])
