@@ -1,7 +1,7 @@
 """Numbers quoted in docs/model.md (section Contact).  Run:
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/contact_numbers.py [--representative] [--cost]
-        [--step-cost]
+        [--step-cost] [--newton]
 
 Default: a straight rod dropped onto the wall (the setting of tests/test_contact_wall.py):
 rest gaps and total normal force vs its net weight.
@@ -15,6 +15,9 @@ step with the wall barrier active, and further to the first with a self-contact 
 from each of these states the same steps are timed on a deep copy with the contact loads and
 on one without them). Each variant is timed REPEATS times, interleaved, and the fastest kept
 (the machine is shared); printed: ms/step, Newton iterations per step, the ratios.
+--newton: Newton iterations and factorizations per step with self-contact active, contact on
+and off, chord contraction 0.25 (default) and 0.1, and with the pair blocks projected to
+negative semi-definite (counts; the function's doc).
 --representative: the representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.6
 with contact (issue 13 item 3): penetration, wall force while in contact, self-contact, h_bar.
 """
@@ -269,6 +272,77 @@ def step_cost(n_steps: int = 60) -> None:
                   f"pairs)")
 
 
+def newton(n_steps: int = 60) -> None:
+    """Why self-contact costs Newton iterations (counts, independent of the machine's load):
+    from the first step with an active self-contact pair of the postbuckling omega_bar = 400
+    run (as --step-cost), the same n_steps with contact on and off, with the integrator's
+    chord contraction 0.25 (the default) and 0.1, and with the pair blocks projected to
+    negative semi-definite (IPC's projection); and the residuals of the first steps."""
+    from helix_cli.integrator import base
+    with threadpool_limits(1):
+        data = yaml.safe_load((ROOT / "experiments" / "postbuckling.yaml").read_text())
+        data.pop("sweep", None)
+        data["protocol"]["omega_bar"] = 400
+        spec = build_experiment(resolve_text(yaml.safe_dump(data)))[0].spec
+        st, loads, dt = _stepper(spec)
+        t = 0.0
+        while _active(loads, st.rod.positions())[1] == 0:
+            st.step(t, dt)
+            t += dt
+        print(f"newton: first self contact at t = {t:.2f} s; {n_steps} steps from there")
+
+        def count(stepper, label, trace=0):
+            stepper = copy.deepcopy(stepper)
+            it0, f0, cuts, acc = stepper.newton_iterations, stepper.factorizations, 0, 0
+            res = []
+            orig = base.NewtonStepper.scaled_residual
+
+            def logged(self, G):
+                r = orig(self, G)
+                res.append(r)
+                return r
+            for k in range(n_steps):
+                res.clear()
+                if k < trace:
+                    base.NewtonStepper.scaled_residual = logged
+                try:
+                    stats = stepper.step(t + k * dt, dt)
+                finally:
+                    base.NewtonStepper.scaled_residual = orig
+                cuts += stats.cuts
+                acc += stats.newton_iterations
+                if k < trace:
+                    print(f"newton: {label}: step {k}: residuals "
+                          + " ".join(f"{r:.1e}" for r in res))
+            print(f"newton: {label}: {(stepper.newton_iterations - it0) / n_steps:.2f} "
+                  f"iterations per step ({acc / n_steps:.2f} in accepted attempts), "
+                  f"{(stepper.factorizations - f0) / n_steps:.2f} factorizations, {cuts} dt cuts")
+
+        default = base.CHORD_CONTRACTION
+        try:
+            for cc in (default, 0.1):
+                base.CHORD_CONTRACTION = cc
+                count(_without_contact(st), f"chord {cc:g}, contact off",
+                      trace=4 if cc == default else 0)
+                count(st, f"chord {cc:g}, contact on", trace=4 if cc == default else 0)
+        finally:
+            base.CHORD_CONTRACTION = default
+        own = SelfContact.jacobian
+
+        def projected(self, x_new):
+            J = own(self, x_new)
+            if J is None:
+                return None
+            dense = J.toarray()
+            lam, vec = np.linalg.eigh(0.5 * (dense + dense.T))
+            return (vec * np.minimum(lam, 0.0)) @ vec.T      # force Jacobian NSD
+        SelfContact.jacobian = projected
+        try:
+            count(st, "chord 0.25, contact on, pair blocks projected to NSD")
+        finally:
+            SelfContact.jacobian = own
+
+
 def representative() -> None:
     plan = _plan({("wall", "distance_ratio"): 0.12, ("protocol", "omega_bar"): 420,
                   ("protocol", "duration_bar"): 0.6})
@@ -310,6 +384,7 @@ if __name__ == "__main__":
     ap.add_argument("--cost", action="store_true")
     ap.add_argument("--representative", action="store_true")
     ap.add_argument("--step-cost", action="store_true")
+    ap.add_argument("--newton", action="store_true")
     a = ap.parse_args()
     drop()
     if a.cost:
@@ -318,3 +393,5 @@ if __name__ == "__main__":
         representative()
     if a.step_cost:
         step_cost()
+    if a.newton:
+        newton()
