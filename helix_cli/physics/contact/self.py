@@ -31,6 +31,13 @@ it) mostly stay within, so they usually need neither search nor filter. Pairs ar
 lexicographic order, whichever search found them, so a long-lived SelfContact returns exactly
 what a fresh one returns. The active pairs of the last positions are kept too: `force` and
 `jacobian` at the same iterate filter once.
+
+Compiled path (kernels.py, on with the rod's kernels): the Verlet list is rebuilt by a sweep
+and prune instead of the cKDTree (the same pairs), and one kernel call per iterate evaluates
+every kept pair (no midpoint filter needed: the kernel tests the gap itself), giving the
+active pairs, the force, the 12 x 12 blocks and their rank <= 5 factors, from which the
+LowRankJacobian is assembled without an eigen-decomposition. Per iterate with no pair in
+reach (`_quiet`): one compiled displacement check against the step's margin.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@ barrier b of barrier.py, so the wall pushes node i along the normal n with
 
 A node farther than d_hat from the wall contributes exactly nothing; when no node is within
 d_hat, `force` returns zeros and `jacobian` None (the Newton system is then bitwise the one
-without contact).
+without contact). With the compiled kernels (kernels.py) that test is one pass over the
+nodes (the smallest height, with a 1e-9 d_hat margin for its round-off against `gaps`), and
+the force and node stiffnesses of a wall within reach are one more (kept for the iterate).
 """
 
 from __future__ import annotations
