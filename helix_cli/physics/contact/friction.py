@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from helix_cli.physics.contact import kernels as K
 from helix_cli.physics.forces import BlockDiagonalJacobian
 
 
@@ -54,12 +55,16 @@ class WallFriction:
 
     def begin_step(self, x, v, t, dt) -> None:
         """Lag the normal forces: lambda_i at the step's start x (N, 3)."""
-        lam = self.contact.normal_forces(np.asarray(x, dtype=float))
+        x = np.ascontiguousarray(x, dtype=float)
+        self._eps = self.eps_v * float(dt)
+        if K.enabled() and self.contact._far(x):        # no node within d_hat: no friction
+            self._nodes = None
+            return
+        lam = self.contact.normal_forces(x)
         nodes = np.flatnonzero(lam > 0.0)
         self._nodes = nodes if nodes.size else None
         self._lam = self.mu_f * lam[nodes]
-        self._xk = np.asarray(x, dtype=float)[nodes].copy()
-        self._eps = self.eps_v * float(dt)
+        self._xk = x[nodes].copy()
 
     def _slip(self, x):
         """(u (M, 3) [m], y (M,) [m], phi (M,) [1/m]) of the nodes in contact."""
