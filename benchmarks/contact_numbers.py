@@ -1,7 +1,7 @@
 """Numbers quoted in docs/model.md (section Contact).  Run:
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/contact_numbers.py [--representative] [--cost]
-        [--step-cost] [--newton]
+        [--step-cost] [--newton] [--friction]
 
 Default: a straight rod dropped onto the wall (the setting of tests/test_contact_wall.py):
 rest gaps and total normal force vs its net weight.
@@ -18,6 +18,8 @@ on one without them). Each variant is timed REPEATS times, interleaved, and the 
 --newton: Newton iterations and factorizations per step with self-contact active, contact on
 and off, chord contraction 0.25 (default) and 0.1, and with the pair blocks projected to
 negative semi-definite (counts; the function's doc).
+--friction: the representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.25 without
+and with wall.friction 0.5.
 --representative: the representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.6
 with contact (issue 13 item 3): penetration, wall force while in contact, self-contact, h_bar.
 """
@@ -343,6 +345,28 @@ def newton(n_steps: int = 60) -> None:
             SelfContact.jacobian = own
 
 
+def friction() -> None:
+    """The representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.25 (through its
+    first wall contact at t_bar ~ 0.156) without and with wall friction mu_f = 0.5 (through
+    the YAML: wall.friction): completion, gaps, h_bar, wall time."""
+    with threadpool_limits(1):
+        for mu in (0.0, 0.5):
+            plan = _plan({("wall", "distance_ratio"): 0.12, ("protocol", "omega_bar"): 420,
+                          ("protocol", "duration_bar"): 0.25, ("wall", "friction"): mu})
+            r0 = plan.spec.rod.cross_section_radius
+            sink = MemorySink()
+            t0 = time.perf_counter()
+            res = driver.simulate(plan.spec, sink)
+            wall_time = time.perf_counter() - t0
+            g = np.array([s.wall_gap for s in sink.samples])
+            hb = np.array([s.h_bar for s in sink.samples])
+            d_hat = plan.spec.numerics.contact_distance_ratio * r0
+            print(f"friction: mu_f {mu}: stopped = {res.stopped}, t_end {res.t_end:.2f} s, "
+                  f"{res.n_steps} steps, wall time {wall_time:.0f} s; min wall_gap "
+                  f"{g.min() / r0:.4f} r0, {int(np.sum(g < d_hat))} of {g.size} samples within "
+                  f"d_hat; h_bar at the end {hb[-1]:.4f}")
+
+
 def representative() -> None:
     plan = _plan({("wall", "distance_ratio"): 0.12, ("protocol", "omega_bar"): 420,
                   ("protocol", "duration_bar"): 0.6})
@@ -385,6 +409,7 @@ if __name__ == "__main__":
     ap.add_argument("--representative", action="store_true")
     ap.add_argument("--step-cost", action="store_true")
     ap.add_argument("--newton", action="store_true")
+    ap.add_argument("--friction", action="store_true")
     a = ap.parse_args()
     drop()
     if a.cost:
@@ -395,3 +420,5 @@ if __name__ == "__main__":
         step_cost()
     if a.newton:
         newton()
+    if a.friction:
+        friction()
