@@ -1,7 +1,7 @@
 """Numbers quoted in docs/model.md (section Contact).  Run:
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/contact_numbers.py [--representative] [--cost]
-        [--step-cost] [--newton] [--friction]
+        [--step-cost] [--newton] [--friction] [--compile]
 
 Default: a straight rod dropped onto the wall (the setting of tests/test_contact_wall.py):
 rest gaps and total normal force vs its net weight.
@@ -20,6 +20,7 @@ and off, chord contraction 0.25 (default) and 0.1, and with the pair blocks proj
 negative semi-definite (counts; the function's doc).
 --friction: the representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.25 without
 and with wall.friction 0.5.
+--compile: the contact kernels' JIT cost in a fresh process, cold and warm Numba cache.
 --representative: the representative rod at D_bar = 0.12, omega_bar = 420 to t_bar = 0.6
 with contact (issue 13 item 3): penetration, wall force while in contact, self-contact, h_bar.
 """
@@ -367,6 +368,40 @@ def friction() -> None:
                   f"d_hat; h_bar at the end {hb[-1]:.4f}")
 
 
+_COMPILE_PROBE = """
+import time, numpy as np
+t0 = time.perf_counter()
+from helix_cli.physics.contact import kernels as K
+x = np.random.default_rng(0).normal(size=(20, 3))
+p = np.array([[0, 10]], dtype=np.int64)
+K.min_height(x, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+K.max_displacement(x, x); K.max_edge_length(x); K.min_pair_midpoint_distance(x, p)
+K.same(x, x); K.near_pairs(x, 1.0, np.arange(20.0), 3.0)
+K.wall_contact(x, np.zeros(3), np.array([0.0, 0.0, 1.0]), 0.1, 0.05, 0.001, 1.0,
+               np.ones(20), np.zeros((20, 3)), np.zeros(20))
+b = (np.empty(1, np.int64), np.empty(1), np.empty((1, 12, 12)), np.empty((1, 12, 5)),
+     np.empty((1, 12, 5)), np.empty(1, np.int64))
+na = K.self_contact(x, p, 0.0, 100.0, 0.01, 1.0, np.zeros((20, 3)), *b)
+K.low_rank_fill(p[:na], b[3][:na], b[4][:na], b[5][:na], 60)
+print(f"{time.perf_counter() - t0:.2f}")
+"""
+
+
+def compile_cost() -> None:
+    """Import and first call of every contact kernel in a fresh process: with an empty Numba
+    cache (NUMBA_CACHE_DIR a new directory: what a fresh clone or a change of kernels.py
+    pays once) and then with that cache filled (every later process)."""
+    import os
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+        for what in ("cold cache", "warm cache"):
+            out = subprocess.run([sys.executable, "-c", _COMPILE_PROBE], env=env, check=True,
+                                 capture_output=True, text=True).stdout.strip()
+            print(f"compile: contact kernels, {what}: {out} s (import + first calls)")
+
+
 def representative() -> None:
     plan = _plan({("wall", "distance_ratio"): 0.12, ("protocol", "omega_bar"): 420,
                   ("protocol", "duration_bar"): 0.6})
@@ -410,6 +445,7 @@ if __name__ == "__main__":
     ap.add_argument("--step-cost", action="store_true")
     ap.add_argument("--newton", action="store_true")
     ap.add_argument("--friction", action="store_true")
+    ap.add_argument("--compile", action="store_true")
     a = ap.parse_args()
     drop()
     if a.cost:
@@ -422,3 +458,5 @@ if __name__ == "__main__":
         newton()
     if a.friction:
         friction()
+    if a.compile:
+        compile_cost()

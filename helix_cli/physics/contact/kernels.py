@@ -114,6 +114,24 @@ def min_pair_midpoint_distance(x, pairs):
 # --- broad phase: sweep and prune on the edge midpoints -----------------------------------
 
 @njit(cache=True, error_model="numpy")
+def _argsort_insertion(key):
+    """Indices sorting key (n,) ascending, by insertion (the edge midpoints along the rod's
+    longest extent are nearly sorted already: ~O(n); compiles in a fraction of np.argsort's
+    time)."""
+    n = key.shape[0]
+    order = np.arange(n)
+    for a in range(1, n):
+        v = order[a]
+        kv = key[v]
+        b = a - 1
+        while b >= 0 and key[order[b]] > kv:
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = v
+    return order
+
+
+@njit(cache=True, error_model="numpy")
 def near_pairs(x, radius, s0, min_arc):
     """(P, 2) edge pairs i < j with midpoint distance <= radius [m] and rest arc-length
     separation s0[j] - s0[i + 1] >= min_arc [m], in lexicographic order: the midpoints are
@@ -135,7 +153,7 @@ def near_pairs(x, radius, s0, min_arc):
         if hi - lo > extent:
             axis, extent = c, hi - lo
     key = mid[:, axis].copy()
-    order = np.argsort(key)
+    order = _argsort_insertion(key)
     r2 = radius * radius
     cap = 64
     out = np.empty((cap, 2), dtype=np.int64)
@@ -154,20 +172,37 @@ def near_pairs(x, radius, s0, min_arc):
             d2 = mid[i, 2] - mid[j, 2]
             if d0 * d0 + d1 * d1 + d2 * d2 > r2:
                 continue
-            if n == cap:
-                cap *= 2
+            if n == cap:                 # grow (an element loop: a 2-D slice copy costs
+                cap *= 2                     # ~10 s of Numba compile time)
                 grown = np.empty((cap, 2), dtype=np.int64)
-                grown[:n] = out[:n]
+                for k in range(n):
+                    grown[k, 0] = out[k, 0]
+                    grown[k, 1] = out[k, 1]
                 out = grown
             out[n, 0] = i
             out[n, 1] = j
             n += 1
-    out = out[:n]
-    idx = np.argsort(out[:, 0] * ne + out[:, 1])
+    # lexicographic order: bucket by i (counting sort), then j by insertion within a bucket
+    start = np.zeros(ne + 1, dtype=np.int64)
+    for k in range(n):
+        start[out[k, 0] + 1] += 1
+    for e in range(ne):
+        start[e + 1] += start[e]
+    fill = start[:ne].copy()
     res = np.empty((n, 2), dtype=np.int64)
     for k in range(n):
-        res[k, 0] = out[idx[k], 0]
-        res[k, 1] = out[idx[k], 1]
+        i = out[k, 0]
+        res[fill[i], 0] = i
+        res[fill[i], 1] = out[k, 1]
+        fill[i] += 1
+    for e in range(ne):
+        for a in range(start[e] + 1, start[e + 1]):
+            v = res[a, 1]
+            b = a - 1
+            while b >= start[e] and res[b, 1] > v:
+                res[b + 1, 1] = res[b, 1]
+                b -= 1
+            res[b + 1, 1] = v
     return res
 
 
