@@ -31,6 +31,13 @@ it) mostly stay within, so they usually need neither search nor filter. Pairs ar
 lexicographic order, whichever search found them, so a long-lived SelfContact returns exactly
 what a fresh one returns. The active pairs of the last positions are kept too: `force` and
 `jacobian` at the same iterate filter once.
+
+Compiled path (kernels.py, on with the rod's kernels): the Verlet list is rebuilt by a sweep
+and prune instead of the cKDTree (the same pairs), and one kernel call per iterate evaluates
+every kept pair (no midpoint filter needed: the kernel tests the gap itself), giving the
+active pairs, the force, the 12 x 12 blocks and their rank <= 5 factors, from which the
+LowRankJacobian is assembled without an eigen-decomposition. Per iterate with no pair in
+reach (`_quiet`): one compiled displacement check against the step's margin.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from helix_cli.physics.contact import kernels as K
 from helix_cli.physics.contact.barrier import Barrier
 from helix_cli.physics.contact.segments import closest, distance_derivatives, gradient_of
 from helix_cli.physics.forces import LowRankJacobian
@@ -50,8 +58,17 @@ SKIN_RATIO = 1.0      # skin of the candidate search, in units of 2 r0 + d_hat (
 
 def _max_displacement(x: np.ndarray, c: np.ndarray) -> float:
     """Largest node distance between positions x and c (N, 3) [m]."""
+    if K.enabled():
+        return K.max_displacement(x, c)
     d = x - c
     return math.sqrt(float(np.max(np.einsum("ij,ij->i", d, d))))
+
+
+def _max_edge_length(x: np.ndarray) -> float:
+    """Longest edge of the positions x (N, 3) [m]."""
+    if K.enabled():
+        return K.max_edge_length(x)
+    return float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
 
 
 class SelfContact:
@@ -81,14 +98,20 @@ class SelfContact:
         self._ref_dmin = 0.0
         self._step_ref = None     # (x at the step's start, d_all, 2 r0 + d_hat + l_max): begin_step
         self._list = np.zeros((0, 2), dtype=np.int64)
-        self._last = None         # (x, pairs, gaps) of the last _active call
+        self._last = None         # (x, pairs, gaps, geometry, compiled?) of the last _active
+        self._buffers = None      # the compiled kernel's per-pair outputs (_evaluate)
 
     # --- geometry ------------------------------------------------------------------------
     def _rebuild(self, x: np.ndarray, lmax: float) -> None:
         """The Verlet list at x: far pairs with midpoints within the enlarged radius, and the
         smallest midpoint distance among them."""
-        mid = 0.5 * (x[:-1] + x[1:])
         radius = 2.0 * self.r0 + self.barrier.d_hat + lmax + self.skin
+        self._ref_x, self._ref_lmax = x.copy(), lmax
+        if K.enabled():             # the same pairs by a compiled sweep and prune
+            self._list = K.near_pairs(x, radius, self._s0, self.min_arc)
+            self._ref_dmin = K.min_pair_midpoint_distance(x, self._list)
+            return
+        mid = 0.5 * (x[:-1] + x[1:])
         pairs = cKDTree(mid).query_pairs(radius, output_type="ndarray")
         if pairs.size:
             pairs = np.sort(pairs, axis=1)
@@ -96,9 +119,29 @@ class SelfContact:
             pairs = pairs[self._s0[j] - self._s0[i + 1] >= self.min_arc]
             pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
         self._list = pairs.reshape(-1, 2).astype(np.int64)
-        self._ref_x, self._ref_lmax = x.copy(), lmax
         d = mid[self._list[:, 0]] - mid[self._list[:, 1]]
         self._ref_dmin = float(np.sqrt(np.min(np.einsum("ij,ij->i", d, d), initial=np.inf)))
+
+    def _kept(self, x: np.ndarray, step_margin: bool = True):
+        """(pairs, l_max): the kept Verlet list (rebuilt if stale), a superset of the
+        candidates at x, and the longest edge at x [m]; or no pairs (and l_max None) when the
+        margins of candidate_pairs' doc show that none of them can be a candidate."""
+        st = self._step_ref
+        if step_margin and st is not None and st[0].shape == x.shape and \
+                4.0 * _max_displacement(x, st[0]) < st[1] - st[2]:
+            return self._list[:0], None
+        c = self._ref_x
+        valid = False
+        if c is not None and c.shape == x.shape:
+            m = _max_displacement(x, c)
+            base = 2.0 * self.r0 + self.barrier.d_hat + self._ref_lmax
+            if m <= 0.25 * self.skin and 4.0 * m < self._ref_dmin - base:
+                return self._list[:0], None
+            valid = m <= 0.25 * self.skin
+        lmax = _max_edge_length(x)
+        if not valid:
+            self._rebuild(x, lmax)
+        return self._list, lmax
 
     def candidate_pairs(self, x: np.ndarray) -> np.ndarray:
         """(P, 2) edge pairs i < j that can be within d_hat, far enough apart along the rod
@@ -108,22 +151,7 @@ class SelfContact:
         and edge lengths changed by at most 2 m), the kept list holds every candidate while
         m <= skin / 4, and none of them is one while m < (d_min - 2 r0 - d_hat - l_max) / 4
         (d_min, l_max: smallest midpoint distance and longest edge at the search)."""
-        st = self._step_ref
-        if st is not None and st[0].shape == x.shape and \
-                4.0 * _max_displacement(x, st[0]) < st[1] - st[2]:
-            return self._list[:0]
-        c = self._ref_x
-        valid = False
-        if c is not None and c.shape == x.shape:
-            m = _max_displacement(x, c)
-            base = 2.0 * self.r0 + self.barrier.d_hat + self._ref_lmax
-            if m <= 0.25 * self.skin and 4.0 * m < self._ref_dmin - base:
-                return self._list[:0]
-            valid = m <= 0.25 * self.skin
-        lmax = float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
-        if not valid:
-            self._rebuild(x, lmax)
-        pairs = self._list
+        pairs, lmax = self._kept(x)
         if pairs.shape[0] == 0:
             return pairs
         i, j = pairs[:, 0], pairs[:, 1]
@@ -156,14 +184,46 @@ class SelfContact:
         return float(g.min()) if g.size else None
 
     def _active(self, x, geometry: bool = False):
-        """(pairs, gaps) of the pairs within d_hat (and with geometry their (d, s, t, u))."""
+        """(pairs, gaps) of the pairs within d_hat (and with geometry their (d, s, t, u), or
+        with the compiled kernels the force (N, 3) [N] and the blocks (P, 12, 12) [N/m])."""
         last = self._last
-        if last is None or last[0].shape != x.shape or not np.array_equal(last[0], x):
+        compiled = K.enabled()
+        if last is not None and last[4] != compiled:       # the other path's cache
+            last = None
+        if compiled:
+            if last is None or not K.same(last[0], x):
+                last = self._last = self._evaluate(np.ascontiguousarray(x, dtype=float))
+        elif last is None or last[0].shape != x.shape or not np.array_equal(last[0], x):
             pairs, g, geo = self._geometry(x)
             on = g < self.barrier.d_hat
             geo = None if geo is None else tuple(a[on] for a in geo)
-            last = self._last = (x.copy(), pairs[on], g[on], geo)
+            last = self._last = (x.copy(), pairs[on], g[on], geo, False)
         return (last[1], last[2], last[3]) if geometry else (last[1], last[2])
+
+    def _evaluate(self, x):
+        """(x, active pairs, gaps, (force, blocks, low-rank factors), True) at x by the
+        compiled kernel over the kept Verlet list (kernels.self_contact); no pair in reach:
+        nothing is evaluated."""
+        kept, _ = self._kept(x, step_margin=False)     # force/jacobian checked it (_quiet)
+        p = kept.shape[0]
+        if p == 0:
+            return (x.copy(), kept, np.zeros(0), None, True)
+        buf = self._buffers
+        if buf is None or buf[0].shape[0] < p:          # per-pair outputs, reused
+            cap = max(p, 16)
+            buf = self._buffers = (np.empty(cap, dtype=np.int64), np.empty(cap),
+                                   np.empty((cap, 12, 12)), np.empty((cap, 12, 5)),
+                                   np.empty((cap, 12, 5)), np.empty(cap, dtype=np.int64))
+        act, gaps, blocks, lr_l, lr_lc, lr_rank = buf
+        force = np.zeros(x.shape)
+        na = K.self_contact(np.ascontiguousarray(x, dtype=float), kept, 2.0 * self.r0,
+                            self.barrier.d_hat, self.barrier.d_min, self.kappa, force, act,
+                            gaps, blocks, lr_l, lr_lc, lr_rank)
+        if na == 0:
+            return (x.copy(), kept[:0], np.zeros(0), None, True)
+        return (x.copy(), kept[act[:na]], gaps[:na].copy(),
+                (force, blocks[:na].copy(), (lr_l[:na].copy(), lr_lc[:na].copy(),
+                                             lr_rank[:na].copy())), True)
 
     def pair_forces(self, x: np.ndarray):
         """(pairs (P, 2), magnitude (P,) [N] of the contact force of each active pair)."""
@@ -196,7 +256,7 @@ class SelfContact:
         the step's Newton iterates, which move little from x, skip the search while
         4 |x_iterate - x|_max < d_all - (2 r0 + d_hat + l_max(x))."""
         x = np.asarray(x, dtype=float)
-        lmax = float(np.max(np.linalg.norm(x[1:] - x[:-1], axis=1)))
+        lmax = _max_edge_length(x)
         c = self._ref_x
         m = _max_displacement(x, c) if c is not None and c.shape == x.shape else math.inf
         if m > 0.25 * self.skin:
@@ -204,7 +264,9 @@ class SelfContact:
             m = 0.0
         pairs = self._list
         d_list = math.inf
-        if pairs.shape[0]:
+        if pairs.shape[0] and K.enabled():
+            d_list = K.min_pair_midpoint_distance(x, pairs)
+        elif pairs.shape[0]:
             mid = 0.5 * (x[:-1] + x[1:])
             dm = mid[pairs[:, 0]] - mid[pairs[:, 1]]
             d_list = math.sqrt(float(np.min(np.einsum("ij,ij->i", dm, dm))))
@@ -212,11 +274,22 @@ class SelfContact:
         self._step_ref = (x.copy(), min(d_list, d_rest),
                           2.0 * self.r0 + self.barrier.d_hat + lmax)
 
+    def _quiet(self, x: np.ndarray) -> bool:
+        """True when the step's margin (begin_step) shows that no pair can be within reach
+        at x: one compiled displacement check, no cache look-up (kernels only)."""
+        st = self._step_ref
+        return K.enabled() and st is not None and st[0].shape == x.shape and \
+            4.0 * K.max_displacement(x, st[0]) < st[1] - st[2]
+
     def force(self, x_new: np.ndarray) -> np.ndarray:
+        if self._quiet(x_new):
+            return np.zeros(x_new.shape)
         out = np.zeros(x_new.shape)
         pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
             return out
+        if K.enabled():
+            return geo[0].copy()
         grad = gradient_of(*geo)
         _, db, _ = self.barrier(g)
         f = (-self.kappa * self._weight(pairs) * db)[:, None] * grad       # (P, 12)
@@ -225,16 +298,24 @@ class SelfContact:
         return out
 
     def jacobian(self, x_new: np.ndarray):
-        pairs, g = self._active(x_new)
+        if self._quiet(x_new):
+            return None
+        pairs, g, geo = self._active(x_new, geometry=True)
         if pairs.shape[0] == 0:
             return None
-        _, grad, hess = distance_derivatives(*self._ends(x_new, pairs))
-        _, db, d2b = self.barrier(g)
-        c = self.kappa * self._weight(pairs)
-        blocks = -(c * d2b)[:, None, None] * grad[:, :, None] * grad[:, None, :] \
-            - (c * db)[:, None, None] * hess                               # dF/dx (P, 12, 12)
-        idx = self._coords(pairs)
+        if K.enabled():
+            blocks = geo[1]
+        else:
+            _, grad, hess = distance_derivatives(*self._ends(x_new, pairs))
+            _, db, d2b = self.barrier(g)
+            c = self.kappa * self._weight(pairs)
+            blocks = -(c * d2b)[:, None, None] * grad[:, :, None] * grad[:, None, :] \
+                - (c * db)[:, None, None] * hess                           # dF/dx (P, 12, 12)
         n = x_new.size
+        if pairs.shape[0] <= self.low_rank_max_pairs and K.enabled():
+            # the blocks' analytic factors (kernels.self_contact)
+            return LowRankJacobian(*K.low_rank_fill(pairs, *geo[2], n))
+        idx = self._coords(pairs)
         if pairs.shape[0] <= self.low_rank_max_pairs:
             return self._low_rank(blocks, idx, n)
         rows = np.broadcast_to(idx[:, :, None], blocks.shape).reshape(-1)
@@ -255,8 +336,8 @@ class SelfContact:
         v = vec[p_of, :, col]                          # (k, 12) eigenvectors
         rows = idx[p_of]                               # (k, 12) their coordinates
         cols = np.broadcast_to(np.arange(k)[:, None], rows.shape)
-        np.add.at(left, (rows, cols), v * lam[p_of, col][:, None])
-        np.add.at(right, (cols, rows), v)
+        left[rows, cols] = v * lam[p_of, col][:, None]   # a column's 12 rows are distinct
+        right[cols, rows] = v
         return LowRankJacobian(left, right)
 
     def end_step(self, x_new, v_new) -> None:
