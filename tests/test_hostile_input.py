@@ -82,6 +82,18 @@ def test_overflow_of_the_scales_is_an_error_not_zerodivision(write_exp):
     assert Scales(EI=2.0, axial_length=0.5, viscosity=3.0).time == 3.0 * 0.5**4 / 2.0
 
 
+def test_stiffnesses_that_overflow_are_an_error_of_the_radius(write_exp):
+    """E = 1e308 Pa and r0 = 10 m: E pi r0^4 / 4 is inf (an OverflowError inside Python's
+    power for r0 > 1e77, found by the fuzz test, was a traceback before)."""
+    text = (BASE_YAML.replace("cross_section_radius: 1.58e-3", "cross_section_radius: 10.0")
+            .replace("young_modulus: 1.255e6", "young_modulus: 1.0e308")
+            .replace("axial_length: 0.1464", "axial_length: 1.0e4"))
+    r = helix("validate", write_exp(text))
+    assert_clean_exit_2(r, "rod.cross_section_radius", "stiffnesses overflow")
+    huge = BASE_YAML.replace("cross_section_radius: 1.58e-3", "cross_section_radius: 1.16e77")
+    assert_clean_exit_2(helix("validate", write_exp(huge)), "rod.cross_section_radius")
+
+
 def test_a_resolved_value_that_overflows_is_an_error(write_exp):
     """duration_bar = 1e307 times a time scale of 202 s is inf."""
     text = BASE_YAML.replace("duration_bar: 0.3", "duration_bar: 1e307")

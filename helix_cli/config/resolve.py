@@ -146,6 +146,7 @@ def _pair(ctx: _Ctx, model, section: str, dim: str, norm: str, required: bool):
 
 # ------------------------------------------------------------------------- sections
 def _resolve_rod(ctx: _Ctx, rc: S.RodConfig):
+    n_errors = len(ctx.errors)
     E = rc.young_modulus
     l = rc.axial_length
     r0 = rc.cross_section_radius
@@ -169,12 +170,27 @@ def _resolve_rod(ctx: _Ctx, rc: S.RodConfig):
         ctx.error(("rod", "pitch" if rc.pitch is not None else "pitch_ratio"),
                   rc.pitch if rc.pitch is not None else rc.pitch_ratio,
                   f"pitch > 2 r0 = {2 * r0:.6g} m", "neighbouring turns would interpenetrate")
-    if G is None or pitch is None or r_h is None:
+    if G is None or pitch is None or r_h is None or len(ctx.errors) > n_errors:
         return None, None, rh_path
     rod = RodParams(young_modulus=E, shear_modulus=G, density=rc.density,
                     cross_section_radius=r0, axial_length=l, pitch=pitch, helix_radius=r_h,
                     handedness=rc.handedness)
+    if not _finite_stiffnesses(rod):
+        ctx.error(("rod", "cross_section_radius"), r0,
+                  "a radius whose stiffnesses E pi r0^4 / 4, G pi r0^4 / 2 and E pi r0^2 are "
+                  "finite floating-point numbers", "the stiffnesses overflow")
+        return None, None, rh_path
     return rod, nu, rh_path
+
+
+def _finite_stiffnesses(rod: RodParams) -> bool:
+    """EI, GJ and EA of `rod` are finite (a huge r0 or modulus overflows; an underflow to 0 is
+    the Scales' error)."""
+    try:
+        values = (rod.EI, rod.GJ, rod.EA)
+    except OverflowError:
+        return False
+    return all(math.isfinite(v) for v in values)
 
 
 def _resolve_wall(ctx: _Ctx, wc: S.WallConfig | None, rod: RodParams | None,
