@@ -195,7 +195,7 @@ def main(argv: list[str]) -> None:
               f"{row['t_lo'] / unit:.2f}-{row['t_hi'] / unit:.2f}) | "
               f"{tau / unit if tau else float('nan'):6.3f} | {row['amp0']:.2e} | {row['at_tau']:.3f} | "
               f"{time.perf_counter() - t0:.0f}  ({spp} steps/T)", flush=True)
-        if tau:
+        if tau and math.isfinite(row["at_tau"]):
             rows.append((wb, tau / unit, row["amp0"], row["at_tau"], row["sigma_run"] * unit))
     if len(rows) >= 2:
         # one amplitude a_c at which h_bar reaches 0.9 for every omega (geometric mean): then
