@@ -22,9 +22,10 @@ docs/analysis.md), at a few omega above omega_b:
    amplitude the mode has reached at tau, |A| e^{sigma tau}, should not depend on omega if tau
    is the linear growth time of one mode from the run's start-up perturbation.
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/growth_numbers.py [--dt-factor F] [N] [OMEGA_BAR ...]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/growth_numbers.py [--dt-factor F] [--local] [N] [OMEGA_BAR ...]
 
---dt-factor F runs with F times as many steps per period as dt auto (T/100).
+--dt-factor F runs with F times as many steps per period as dt auto (T/100); --local prints
+the mode's amplitude and local growth rate every 0.2 t_bar.
 
 HELIX_GROWTH_CACHE=DIR keeps each run's per-period positions in DIR (reruns then only redo
 the analysis). Defaults: N = 100, omega_bar = 300 330 360 400 (omega_bar_b = 273.22 at N = 100 without
@@ -155,6 +156,8 @@ def growth_fit(t: np.ndarray, a: np.ndarray, t_lo: float, t_hi: float):
 
 def main(argv: list[str]) -> None:
     dt_factor = 1
+    local = "--local" in argv
+    argv = [a for a in argv if a != "--local"]
     if "--dt-factor" in argv:
         i = argv.index("--dt-factor")
         dt_factor = int(argv[i + 1])
@@ -195,6 +198,8 @@ def main(argv: list[str]) -> None:
               f"{row['t_lo'] / unit:.2f}-{row['t_hi'] / unit:.2f}) | "
               f"{tau / unit if tau else float('nan'):6.3f} | {row['amp0']:.2e} | {row['at_tau']:.3f} | "
               f"{time.perf_counter() - t0:.0f}  ({spp} steps/T)", flush=True)
+        if local:
+            print_local_rates(mode, t, a, unit, spec.rod.axial_length)
         if tau and math.isfinite(row["at_tau"]):
             rows.append((wb, tau / unit, row["amp0"], row["at_tau"], row["sigma_run"] * unit))
     if len(rows) >= 2:
@@ -207,6 +212,19 @@ def main(argv: list[str]) -> None:
             pred = math.log(a_c / amp0) / s_bar
             print(f"  omega_bar {wb:7.1f}: {pred:6.3f} vs {tau_bar:6.3f} "
                   f"({100 * (pred / tau_bar - 1):+.1f} %)")
+
+
+def print_local_rates(mode: Mode, t: np.ndarray, a: np.ndarray, unit: float,
+                      length: float, span_bar: float = 0.2) -> None:
+    """The mode's amplitude |A e^{lambda t}| / l and its local growth rate sigma_bar over
+    successive windows of span_bar (t_bar units)."""
+    period = t[1] - t[0]
+    amp = np.abs(np.diff(a)) / abs(np.exp(mode.lam * period) - 1.0)
+    step = max(1, int(round(span_bar * unit / period)))
+    for k in range(0, len(amp) - step, step):
+        rate = math.log(amp[k + step] / amp[k]) / (step * period) * unit
+        print(f"    t_bar {t[k] / unit:5.2f}  amplitude / l {amp[k] / length:.3e}  "
+              f"local sigma_bar {rate:+.3f}")
 
 
 def analyse_run(mode: Mode, omega: float, t: np.ndarray, a: np.ndarray, tau, length: float,
