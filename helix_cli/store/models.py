@@ -16,9 +16,10 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 # The schema's history is the Alembic revisions in helix_cli/store/migrations/versions/
 # (0001 the first schema, 0002 group_results, 0003 unique (run_id, step) and per-run
 # provenance, 0004 the contact observables of samples, 0005 the per-node contact force of
-# snapshots and the first contact times of run_results); SCHEMA_VERSION is the number of the
-# newest one, also kept in helix_meta.
-SCHEMA_VERSION = 5
+# snapshots and the first contact times of run_results, 0006 stability_results and the
+# stability omega_b of run_results); SCHEMA_VERSION is the number of the newest one, also kept
+# in helix_meta.
+SCHEMA_VERSION = 6
 RUN_STATUSES = ("pending", "running", "completed", "failed", "interrupted")
 # run_results.extra holds exactly these keys of a run summary (analysis/run_summary.py):
 # the source of tau (h_bar | wall_contact), the time of wall contact [s] and the statistics
@@ -205,10 +206,61 @@ class RunResult(Base):
     first_wall_contact_t_bar: Mapped[float | None] = mapped_column(Float)
     first_self_contact_t: Mapped[float | None] = mapped_column(Float)
     first_self_contact_t_bar: Mapped[float | None] = mapped_column(Float)
+    # protocol.kind 'stability' (0006; NULL for simulation runs): omega_b [rad/s] of the
+    # Brent search, its uncertainty (half the final bracket) [rad/s] and both normalized
+    omega_b_stability: Mapped[float | None] = mapped_column(Float)
+    omega_b_stability_err: Mapped[float | None] = mapped_column(Float)
+    omega_bar_b_stability: Mapped[float | None] = mapped_column(Float)
+    omega_bar_b_stability_err: Mapped[float | None] = mapped_column(Float)
     extra: Mapped[dict | None] = mapped_column(JSON)
     computed_at: Mapped[_dt.datetime] = mapped_column(DateTime, default=utcnow)
 
     run: Mapped[Run] = relationship(back_populates="result")
+
+
+class StabilityResultRow(Base):
+    """One evaluated omega of a `protocol.kind: stability` run (helix_cli.stability: the
+    periodic orbit at constant omega and its leading Floquet multipliers), written as soon as
+    it is computed (docs/database.md).
+
+    sigma = ln |mu_1| / span [1/s] (span = m T, the time one period map spans), sigma_bar =
+    sigma mu l^4 / EI; mu<k>_abs, mu<k>_arg: modulus and argument [rad] of the k-th multiplier
+    by decreasing modulus (NULL when fewer were computed); multipliers: all of them as
+    [[re, im], ...]; products: Jacobian-vector products of the Arnoldi step; evaluations:
+    period maps of shooting + Arnoldi; orbit_residual: max |P(z) - z| of the orbit (scaled
+    units); mode: .npy bytes of the complex (N, 3) position part of the leading mode
+    (dimensionless, x / l; clamped nodes 0, 1 zero; scaled to max |node| = 1, phase such that
+    that node's largest component is real). computed_in_run_id: the attempt that computed the
+    row (another id than run_id when a resumed attempt took it over from an interrupted one)."""
+
+    __tablename__ = "stability_results"
+    __table_args__ = (Index("uq_stability_results_run_omega", "run_id", "omega", unique=True),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"),
+                                        nullable=False)
+    omega: Mapped[float] = mapped_column(Float, nullable=False)
+    omega_bar: Mapped[float] = mapped_column(Float, nullable=False)
+    sigma: Mapped[float] = mapped_column(Float, nullable=False)
+    sigma_bar: Mapped[float] = mapped_column(Float, nullable=False)
+    mu1_abs: Mapped[float | None] = mapped_column(Float)
+    mu1_arg: Mapped[float | None] = mapped_column(Float)
+    mu2_abs: Mapped[float | None] = mapped_column(Float)
+    mu2_arg: Mapped[float | None] = mapped_column(Float)
+    mu3_abs: Mapped[float | None] = mapped_column(Float)
+    mu3_arg: Mapped[float | None] = mapped_column(Float)
+    multipliers: Mapped[list | None] = mapped_column(JSON)
+    span: Mapped[float | None] = mapped_column(Float)
+    products: Mapped[int | None] = mapped_column(Integer)
+    evaluations: Mapped[int | None] = mapped_column(Integer)
+    transient_periods: Mapped[int | None] = mapped_column(Integer)
+    orbit_residual: Mapped[float | None] = mapped_column(Float)
+    orbit_converged: Mapped[bool | None] = mapped_column(Boolean)
+    n_nodes: Mapped[int | None] = mapped_column(Integer)
+    wall_seconds: Mapped[float | None] = mapped_column(Float)
+    mode: Mapped[bytes | None] = mapped_column(LargeBinary)
+    computed_in_run_id: Mapped[int | None] = mapped_column(Integer)
+    created_at: Mapped[_dt.datetime] = mapped_column(DateTime, default=utcnow)
 
 
 class GroupResult(Base):
