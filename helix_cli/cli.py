@@ -252,6 +252,9 @@ def run(ctx: typer.Context,
     # A caller of the app may inject another solver: app(args, obj={"solver": fn});
     # None = helix_cli.driver.simulate (chosen by run_experiment).
     solver = ctx.obj.get("solver") if isinstance(ctx.obj, dict) else None
+    # ... and another analysis of stability points: obj={"stability": fn} (None =
+    # helix_cli.runner.stability.point_omega_b)
+    stability = ctx.obj.get("stability") if isinstance(ctx.obj, dict) else None
     if workers < 1:
         raise _fail(f"--workers = {workers}: must be >= 1", 2)
     if max_points is not None and max_points < 1:
@@ -333,7 +336,7 @@ def run(ctx: typer.Context,
         if batch:
             batch.start()
         report = run_experiment(exp, repo, opts, log=log, progress=progress, on_plan=on_plan,
-                                on_data=on_data, solver=solver)
+                                on_data=on_data, solver=solver, stability=stability)
     except RuntimeError as exc:
         raise _fail(str(exc), 1)
     finally:

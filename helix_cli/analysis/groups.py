@@ -11,6 +11,11 @@ experiment's rows replaced as a whole, in one transaction). The runner calls it 
 
 `stale_groups(stored, runs)` says when stored rows no longer match the completed runs (the
 report then asks for `helix groups --refresh` instead of drawing stale numbers).
+
+`protocol.kind: stability` runs are not pooled with the others: each completed one is a group
+row of its own with omega_b_method = 'stability' (analysis/stability.py), next to the row of
+the simulation runs of the same geometry and D_bar if there are any; `method_kind` tells the
+two kinds of rows (and runs) apart.
 """
 
 from __future__ import annotations
@@ -20,10 +25,21 @@ from typing import Callable, Iterable
 from helix_cli.analysis.grouping import group_key, group_runs
 from helix_cli.analysis.run_summary import summarize_record
 from helix_cli.analysis.shifts import GroupAnalysis, summarize_groups
+from helix_cli.analysis.stability import STABILITY_METHOD, stability_group_rows
 from helix_cli.store.records import GroupSummary, RunRecord, RunSummary, fmt_dbar
 
 __all__ = ["analysis_record", "group_row", "refresh_groups", "refresh_groups_after_run",
-           "stale_groups", "ensure_summaries"]
+           "stale_groups", "ensure_summaries", "method_kind"]
+
+
+def method_kind(x) -> str:
+    """'stability' for a stability run (RunRecord, dict record) or a group row of one
+    (GroupSummary, row dict: omega_b_method 'stability'), else 'tau' (the simulation runs:
+    Eq. S6 fit, ramp or bracket)."""
+    get = x.get if isinstance(x, dict) else (lambda k: getattr(x, k, None))
+    if get("protocol") == STABILITY_METHOD or get("omega_b_method") == STABILITY_METHOD:
+        return STABILITY_METHOD
+    return "tau"
 
 
 def analysis_record(run: RunRecord, summary: RunSummary | None) -> dict:
@@ -94,9 +110,12 @@ def refresh_groups(repo, experiment: str) -> list[GroupSummary]:
         raise KeyError(f"no experiment named {experiment!r}")
     runs = [r for r in repo.run_records(experiment) if r.completed]
     summaries = ensure_summaries(repo, runs)
-    records = [analysis_record(r, summaries.get(r.id)) for r in runs]
+    stab = [r for r in runs if method_kind(r) == STABILITY_METHOD]
+    records = [analysis_record(r, summaries.get(r.id)) for r in runs
+               if method_kind(r) != STABILITY_METHOD]
     groups = summarize_groups(records) if records else []
-    repo.replace_group_results(experiment, [group_row(g) for g in groups])
+    repo.replace_group_results(experiment, [group_row(g) for g in groups]
+                               + stability_group_rows(stab, summaries))
     return repo.group_summaries(experiment)
 
 
@@ -121,13 +140,19 @@ def refresh_groups_after_run(repo, experiment: str, log: Callable[[str], None],
 def stale_groups(stored: list[GroupSummary], runs: Iterable[RunRecord]) -> list[str]:
     """Why the stored group rows of one experiment do not match its completed runs (empty
     when they do): a group without a row, a row without runs, other run ids."""
-    now = {k: sorted(r.id for r in v)
-           for k, v in group_runs(r for r in runs if r.completed).items()}
-    have = {group_key(g): sorted(g.run_ids) for g in stored}
+    now = {k + (method_kind(v[0]),): sorted(r.id for r in v)
+           for kind in ("tau", STABILITY_METHOD)
+           for k, v in group_runs(r for r in runs if r.completed
+                                  and method_kind(r) == kind).items()}
+    have: dict[tuple, list] = {}
+    for g in stored:
+        k = group_key(g) + (method_kind(g),)
+        have[k] = sorted(have.get(k, []) + list(g.run_ids))
     msgs = []
     for k in list(now) + [k for k in have if k not in now]:
         if now.get(k) != have.get(k):
-            where = (f"lambda/l = {k[0]}, r_h/l = {k[1]}, D_bar = {fmt_dbar(k[2])}")
+            where = (f"lambda/l = {k[0]}, r_h/l = {k[1]}, D_bar = {fmt_dbar(k[2])}"
+                     + (" (stability)" if k[3] == STABILITY_METHOD else ""))
             msgs.append(f"{where}: stored runs {have.get(k, [])}, completed runs "
                         f"{now.get(k, [])}")
     return msgs

@@ -5,7 +5,8 @@ This is the one object that carries a run's parameters end to end (docs/architec
   - `helix_cli.config.resolve` builds the points (pydantic validation, the exactly-one-of
     pairs and the cross-field checks happen there, with line-numbered ConfigIssues);
   - `ResolvedPoint.runs()` expands a point into its runs (one per omega of a buckling_time
-    point, one otherwise);
+    point, one otherwise; a stability point is one run whose "samples" are the evaluated
+    omegas of its Brent search, helix_cli.runner.stability);
   - `ResolvedRun.spec()` is the SimulationSpec the solver gets, `ResolvedRun.run_key` its
     identity (helix_cli.config.run_key), `ResolvedRun.to_params()` the JSON stored in
     `runs.params` — serialized once, at the store boundary.
@@ -20,15 +21,11 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal, Union
 
-from helix_cli.config.errors import ConfigIssue, UserError
+from helix_cli.config.errors import ConfigIssue
 from helix_cli.config.run_key import run_key as _run_key
 from helix_cli.physics.params import FluidParams, NumericsParams, RodParams, WallParams
 from helix_cli.scales import Scales
 from helix_cli.simulation import OmegaSchedule, SimulationSpec
-
-
-class StabilityPointError(UserError, ValueError):
-    """A stability point was asked for simulation runs."""
 
 
 # ------------------------------------------------------------------------- protocols
@@ -99,8 +96,10 @@ class BucklingTimeProtocol:
 class StabilityProtocol:
     """omega_b by the stability of the periodic orbit (helix_cli.stability): a bracket
     [omega_lo, omega_hi] [rad/s] of the search and the relative precision `target`.
-    selection_form: the file's key (omega_range | omega_bar_range). A point of this kind has
-    no runs (the analysis integrates its own periods: helix_cli.stability.spec.point_omega_b)."""
+    selection_form: the file's key (omega_range | omega_bar_range). A point of this kind is
+    ONE run (ResolvedPoint.runs) whose identity is the point's physics plus the bracket and
+    target; the runner computes it with helix_cli.stability.spec.point_omega_b, which
+    integrates its own periods (helix_cli.runner.stability)."""
 
     selection_form: str
     omega_lo: float
@@ -180,9 +179,8 @@ class ResolvedPoint:
             return [ResolvedRun(self, OmegaSchedule(omega_start=p.omega_start, rate=p.rate,
                                                     omega_end=p.omega_end), p.duration, None)]
         if isinstance(p, StabilityProtocol):
-            raise StabilityPointError(
-                "protocol.kind 'stability' has no simulation runs: its omega_b comes from "
-                "helix_cli.stability.spec.point_omega_b (the runner does not run it yet)")
+            # one run; its spec is the set-up at the top of the bracket (point_spec)
+            return [ResolvedRun(self, OmegaSchedule(omega_start=p.omega_hi), p.duration, None)]
         if omegas is None:
             omegas = [(w, 0) for w in p.omegas]
         return [ResolvedRun(self, OmegaSchedule(omega_start=w), p.duration, p.threshold, rnd)
@@ -313,7 +311,8 @@ class ResolvedRun:
 
     @property
     def omega(self) -> float:
-        """omega at t = 0 [rad/s] (the constant omega of a constant/buckling_time run)."""
+        """omega at t = 0 [rad/s] (the constant omega of a constant/buckling_time run; the
+        top of the bracket of a stability run)."""
         return self.schedule.omega_start
 
     @property
@@ -353,7 +352,7 @@ class ResolvedRun:
                     "clamp_frame": n.clamp_frame, "newton_tol": n.newton_tol,
                     "max_newton_iter": n.max_newton_iter, "dt_min_factor": n.dt_min_factor,
                     "self_image": n.self_image, **_non_default_numerics(n)}
-        return {
+        out = {
             "rod": {"young_modulus": r.young_modulus, "shear_modulus": r.shear_modulus,
                     "density": r.density, "cross_section_radius": r.cross_section_radius,
                     "axial_length": r.axial_length, "pitch": r.pitch,
@@ -366,6 +365,14 @@ class ResolvedRun:
             "stop_when_h_bar_below": self.stop_when_h_bar_below,
             "numerics": numerics,
         }
+        p = pt.protocol
+        if isinstance(p, StabilityProtocol):
+            # what the search computes: the bracket [rad/s] and the relative precision (the
+            # schedule, duration and stop rule of a simulation run do not apply)
+            out.update(schedule=None, duration=None,
+                       protocol={"kind": "stability", "omega_range": [p.omega_lo, p.omega_hi],
+                                 "target": p.target})
+        return out
 
     @cached_property
     def run_key(self) -> str:
@@ -388,15 +395,19 @@ class ResolvedRun:
                 "duration_bar": sc.t_bar(p.duration), "selection": p.selection,
                 "selection_form": p.selection_form, "round": self.round,
                 "adaptive": _adaptive_json(p.adaptive)}
-        params["schedule"] = self._schedule_json()
+        params["schedule"] = (None if isinstance(p, StabilityProtocol)
+                              else self._schedule_json())
         params["stop_when_h_bar_below"] = self.stop_when_h_bar_below
         params["coords"] = dict(pt.coords)
         return params
 
     def columns(self) -> dict:
-        """The sweep columns of the `runs` row."""
+        """The sweep columns of the `runs` row (omega NULL for a stability run: it spans a
+        bracket, stored in params.protocol)."""
         pt = self.point
-        return {"protocol_kind": self.kind, "omega": self.omega, "omega_bar": self.omega_bar,
+        stab = isinstance(pt.protocol, StabilityProtocol)
+        return {"protocol_kind": self.kind, "omega": None if stab else self.omega,
+                "omega_bar": None if stab else self.omega_bar,
                 "wall_distance_ratio": pt.wall_distance_ratio,
                 "pitch_ratio": pt.as_written.get("pitch_ratio",
                                                  pt.rod.pitch / pt.rod.axial_length),
@@ -407,6 +418,10 @@ class ResolvedRun:
         parts = [f"{k}={v!r}" for k, v in self.point.coords.items()]
         if self.kind == "buckling_time":
             parts.append(f"omega_bar={self.omega_bar:.6g}")
+        elif self.kind == "stability":
+            wb = self.point.scales.omega_bar
+            parts.append(f"stability omega_bar in [{wb(self.point.protocol.omega_lo):.6g}, "
+                         f"{wb(self.point.protocol.omega_hi):.6g}]")
         return ", ".join(parts) or "(single point)"
 
 

@@ -6,6 +6,8 @@ Protocol kinds (`protocol.kind`; typed in helix_cli.config.resolved):
 - buckling_time: one constant-omega run per omega, each stopped as soon as
   h_bar <= threshold (default 0.9, Sec. S4); the omega set is the file's list/range (round 0)
   plus, when adaptive, the rounds the runner adds (helix_cli.analysis.adaptive).
+- stability: one run per point, omega_b by the stability of the periodic orbit in the
+  bracket (helix_cli.runner.stability); no samples, one stability_results row per omega.
 """
 
 from __future__ import annotations
@@ -74,8 +76,13 @@ class RunPlan:
 
     @property
     def protocol_kind(self) -> str:
-        """constant | ramp | buckling_time."""
+        """constant | ramp | buckling_time | stability."""
         return self.run.kind
+
+    @property
+    def point(self) -> ResolvedPoint:
+        """The resolved sweep point (a stability run's analysis takes the whole point)."""
+        return self.run.point
 
     def label(self) -> str:
         return self.run.label()

@@ -73,7 +73,8 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
                    progress: Callable[[RunOutcome], None] | None = None,
                    on_plan: Callable[[list[PlannedRun]], None] | None = None,
                    on_data: Callable[[int, str, float, float], None] | None = None,
-                   solver: Solver | None = None) -> RunReport:
+                   solver: Solver | None = None,
+                   stability: Callable | None = None) -> RunReport:
     """Plan and run every point of `exp` with `solver` (simulate(spec, sink) ->
     SimulationResult; a module-level function when workers > 1 or Dask; default
     helix_cli.driver.simulate). Afterwards the experiment's group_results are refreshed
@@ -82,7 +83,10 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
     backend fails.
 
     log(message); progress(RunOutcome) after each finished run; on_plan(planned) once per
-    round; on_data(run_id, label, t [s], duration [s]) after each committed sample batch."""
+    round; on_data(run_id, label, t [s], duration [s]) after each committed sample batch.
+    stability: the analysis of `protocol.kind: stability` points, analyse(point, on_point=,
+    known=) -> StabilityResult (a module-level function when workers > 1 or Dask; default
+    helix_cli.runner.stability.point_omega_b)."""
     opts = opts or RunOptions()
     if solver is None:
         from helix_cli.driver import simulate as solver
@@ -95,7 +99,7 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
         planned = plan_runs(repo, existing.id if existing else None, plans, opts)
         return RunReport(existing.id if existing else None, planned)
     conn = connect(opts.workers, opts.dask_scheduler, opts.dask_timeout)  # before any row
-    coord = Coordinator(repo, opts, None, log, progress, on_data)
+    coord = Coordinator(repo, opts, None, log, progress, on_data, stability)
     report = RunReport(None, [])
     try:
         with _stop_on_signals():

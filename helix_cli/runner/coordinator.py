@@ -16,6 +16,7 @@ import time
 from typing import Callable
 
 from helix_cli.analysis.run_summary import summarize
+from helix_cli.analysis.stability import stability_run_summary
 from helix_cli.runner.model import (PlannedRun, RunOptions, RunOutcome, Solver,
                                     stop_if_requested)
 from helix_cli.runner.planning import hostname
@@ -29,8 +30,14 @@ WAIT_S = 0.2
 class Coordinator:
     def __init__(self, repo: Repository, opts: RunOptions, experiment_id: int, log,
                  progress: Callable[[RunOutcome], None] | None = None,
-                 on_data: Callable[[int, str, float, float], None] | None = None):
+                 on_data: Callable[[int, str, float, float], None] | None = None,
+                 stability: Callable | None = None):
         self.repo, self.opts, self.experiment_id = repo, opts, experiment_id
+        # the analysis of stability runs (runner.stability; None = point_omega_b)
+        self.stability = stability
+        # run_key -> the smallest run id whose stability_results a new attempt takes over
+        # (0: every earlier attempt; the --force attempt: none before it)
+        self._reuse_since: dict[str, int] = {}
         self.log, self.progress, self.on_data = log, progress, on_data
         self.host, self.pid = hostname(), os.getpid()
         self.runs: dict[int, PlannedRun] = {}     # run id -> its plan
@@ -69,6 +76,8 @@ class Coordinator:
             self.started.add(rid)
         elif kind == "data":
             self.data(rid, event[2], event[3])
+        elif kind == "stab":
+            self.repo.add_stability_results(rid, event[2])
         elif kind == "beat":
             self.repo.heartbeat([rid])
 
@@ -92,12 +101,19 @@ class Coordinator:
         if res is not None:
             fields.update(n_steps=res.n_steps, t_end=res.t_end, h0=res.h0,
                           stopped=res.stopped, n_nodes=res.n_nodes, dt=res.dt)
+        stab = wr.stability
+        if stab is not None and stab.get("n_nodes") is not None:
+            fields.update(n_nodes=int(stab["n_nodes"]))
         if wr.status == "interrupted" and not wr.message:
             fields["message"] = "the solver stopped on request"
         self.repo.finish_run(wr.run_id, wr.status, **fields)
         self.running.discard(wr.run_id)
         self.started.discard(wr.run_id)
-        if wr.status == "completed":
+        if wr.status == "completed" and stab is not None:
+            plan = self.runs[wr.run_id].plan
+            self.repo.save_result(wr.run_id, stability_run_summary(
+                stab, plan.buckling_threshold, plan.steady_fraction))
+        elif wr.status == "completed":
             self._summarize(wr.run_id, res.stopped if res is not None else None)
         o = RunOutcome(wr.run_id, self.label(wr.run_id), wr.status, wr.message,
                        wr.wall_seconds, None if res is None else res.t_end)
@@ -108,6 +124,9 @@ class Coordinator:
             msg += f", simulated t = {res.t_end:.4g} s"
             if p is not None:
                 msg += f" of {p.plan.duration:.4g} s"
+        if stab is not None:
+            msg += (f": omega_bar_b = {stab['omega_bar_b']:.6g} +- {stab['omega_bar_b_err']:.2g}"
+                    f" ({stab['n_omega']} omegas, {stab['n_new']} computed now)")
         if wr.message and wr.status != "completed":
             msg += ": " + wr.message.splitlines()[0]
         self.log(msg)
@@ -156,8 +175,18 @@ class Coordinator:
         return True
 
     def task(self, p: PlannedRun, solver: Solver) -> Task:
+        job = None
+        if p.plan.protocol_kind == "stability":
+            from helix_cli.runner.stability import StabilityJob
+            since = self._reuse_since.setdefault(p.plan.run_key,
+                                                 p.run_id if p.action == "force" else 0)
+            known = self.repo.reuse_stability_results(p.run_id, since)
+            if known:
+                self.log(f"run {p.run_id} [{p.plan.label()}]: {len(known)} evaluated omega(s) "
+                         "taken over from earlier attempts (not computed again)")
+            job = StabilityJob(p.plan.point, tuple(known), self.stability)
         return Task(p.run_id, p.plan.spec, solver, p.plan.scales, self.opts.sample_batch,
-                    self.opts.commit_seconds, self.opts.heartbeat_seconds)
+                    self.opts.commit_seconds, self.opts.heartbeat_seconds, stability=job)
 
 
 def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) -> None:
@@ -198,6 +227,8 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                     del inflight[fut]
                     if wr.rows or wr.snaps:
                         coord.data(p.run_id, wr.rows, wr.snaps)
+                    if wr.stab_rows:
+                        coord.repo.add_stability_results(p.run_id, wr.stab_rows)
                     coord.finish(wr)
                 if broken:
                     break

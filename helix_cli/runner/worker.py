@@ -5,7 +5,11 @@ to the coordinator through a channel with `put(event)`:
   ("start", run_id, host, pid)          the simulation begins in process pid on host
   ("data", run_id, rows, snaps)         a batch of sample / snapshot rows
   ("beat", run_id)                      still alive (every Task.heartbeat seconds)
+  ("stab", run_id, rows)                stability_results rows of a stability run (one per
+                                        evaluated omega, sent as each is computed)
 Without a data channel (Dask: `Task.stream` False) the rows travel in the WorkerResult.
+A Task with `stability` set (a runner.stability.StabilityJob) runs that analysis instead of
+the solver.
 Workers never touch the database.
 """
 
@@ -51,6 +55,7 @@ class Task:
     seconds: float
     heartbeat: float
     stream: bool = True        # data events through the channel (else in the result)
+    stability: object | None = None   # runner.stability.StabilityJob of a stability run
 
 
 @dataclass
@@ -63,6 +68,8 @@ class WorkerResult:
     worker: str = ""
     rows: list = field(default_factory=list)
     snaps: list = field(default_factory=list)
+    stab_rows: list = field(default_factory=list)
+    stability: dict | None = None     # runner.stability.run_stability's result
 
 
 class BatchingSink:
@@ -147,6 +154,12 @@ def execute_task(task: Task, channel) -> WorkerResult:
             out.rows.extend(rows)
             out.snaps.extend(snaps)
 
+    def emit_stab(row):
+        if task.stream:
+            put(("stab", task.run_id, [row]))
+        else:
+            out.stab_rows.append(row)
+
     sink = BatchingSink(task.scales, emit, task.batch, task.seconds)
     t0 = time.perf_counter()
     beat = None
@@ -154,10 +167,16 @@ def execute_task(task: Task, channel) -> WorkerResult:
         put(("start", task.run_id, host, pid))
         beat = _Beat(put, task.run_id, task.heartbeat)
         with threadpool_limits(limits=1):
-            res = task.solver(task.spec, sink)
+            if task.stability is not None:
+                from helix_cli.runner.stability import run_stability
+                out.stability = run_stability(task.stability, task.scales, emit_stab)
+                res = None
+            else:
+                res = task.solver(task.spec, sink)
         sink.flush()
         out.result = res
-        out.status = "interrupted" if res.stopped == "interrupted" else "completed"
+        out.status = ("interrupted" if res is not None and res.stopped == "interrupted"
+                      else "completed")
     except ChannelLost as exc:
         out.status, out.message = "interrupted", str(exc)
     except Exception as exc:  # a failed point is recorded and does not stop the others

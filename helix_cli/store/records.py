@@ -8,6 +8,7 @@ Units are SI as stored (omega [rad/s], t [s], forces [N]); `*_bar` are normalize
   RunSummary     one row of `run_results` (helix_cli.analysis.run_summary.summarize)
   PostBuckling   its run_results.extra['postbuckling'] (analysis/postbuckling.py)
   GroupSummary   one row of `group_results` (helix_cli.analysis.groups.refresh_groups)
+  StabilityEvaluation  one row of `stability_results` (one evaluated omega of a stability run)
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from dataclasses import dataclass, field, fields
 
 from helix_cli.scales import Scales
 
-__all__ = ["RunRecord", "RunSummary", "PostBuckling", "GroupSummary", "fmt_dbar"]
+__all__ = ["RunRecord", "RunSummary", "PostBuckling", "GroupSummary", "StabilityEvaluation",
+           "fmt_dbar"]
 
 
 def fmt_dbar(d: float | None) -> str:
@@ -140,6 +142,10 @@ class RunSummary:
     sample with a wall contact force (with the contact model off: the time the run stopped at
     wall contact), first_self_contact_t [s] / _t_bar: the first with a self-contact force;
     None = no contact (or stored before schema 5). extra: the remaining summary keys (JSON).
+    A `protocol.kind: stability` run has no samples: n_samples 0, buckled False, and
+    omega_b_stability [rad/s] (Brent root of the growth rate), omega_b_stability_err [rad/s]
+    (half the final bracket) and their normalized omega_bar_b_stability[_err] (None for
+    simulation runs and rows stored before schema 6).
     """
 
     run_id: int
@@ -171,6 +177,10 @@ class RunSummary:
     first_wall_contact_t_bar: float | None = None
     first_self_contact_t: float | None = None
     first_self_contact_t_bar: float | None = None
+    omega_b_stability: float | None = None
+    omega_b_stability_err: float | None = None
+    omega_bar_b_stability: float | None = None
+    omega_bar_b_stability_err: float | None = None
     extra: dict = field(default_factory=dict, compare=False, repr=False)
     computed_at: _dt.datetime | None = field(default=None, compare=False)
 
@@ -261,3 +271,43 @@ class GroupSummary:
         """Eq. S6 with the stored fit: C_tau / (omega - omega_b) [s]; omega [rad/s]."""
         import numpy as np
         return self.C_tau / (np.asarray(omega, dtype=float) - self.omega_b)
+
+
+@dataclass(frozen=True, eq=False)
+class StabilityEvaluation:
+    """One evaluated omega of a stability run (a `stability_results` row; columns in
+    store/models.py StabilityResultRow).
+
+    omega [rad/s], sigma [1/s] = ln |mu_1| / span, *_bar normalized (omega mu l^4/EI,
+    sigma mu l^4/EI); multipliers: complex, by decreasing modulus; mode: the complex (N, 3)
+    position part of the leading mode (x / l) or None (loaded only on request). `growth_rate`
+    is sigma: the record can stand in for a helix_cli.stability StabilityPoint in a resumed
+    search (helix_cli.stability.search.critical_omega's `known`)."""
+
+    id: int
+    run_id: int
+    omega: float
+    omega_bar: float
+    sigma: float
+    sigma_bar: float
+    multipliers: tuple[complex, ...]
+    span: float | None
+    products: int | None
+    evaluations: int | None
+    transient_periods: int | None
+    orbit_residual: float | None
+    orbit_converged: bool | None
+    n_nodes: int | None
+    wall_seconds: float | None
+    computed_in_run_id: int | None
+    mode: object = field(default=None, repr=False)
+
+    @property
+    def growth_rate(self) -> float:
+        """sigma [1/s]."""
+        return self.sigma
+
+    @property
+    def reused(self) -> bool:
+        """Computed by an earlier (interrupted) attempt and taken over by this one."""
+        return self.computed_in_run_id is not None and self.computed_in_run_id != self.run_id

@@ -18,8 +18,9 @@ from sqlalchemy.orm import Session, sessionmaker
 from helix_cli.scales import Scales
 from helix_cli.simulation import Sample, Snapshot
 from helix_cli.store.models import (RUN_RESULT_EXTRA_KEYS, Experiment, GroupResult, Run,
-                                    RunResult, SampleRow, SnapshotRow, utcnow)
-from helix_cli.store.records import GroupSummary, RunRecord, RunSummary
+                                    RunResult, SampleRow, SnapshotRow, StabilityResultRow,
+                                    utcnow)
+from helix_cli.store.records import GroupSummary, RunRecord, RunSummary, StabilityEvaluation
 
 SAMPLE_COLUMNS = ("step", "t", "t_bar", "omega", "omega_bar", "h", "h_bar", "f_p", "f_p_bar",
                   "torque", "torque_bar", "stretch_strain", "bend_strain", "twist_strain",
@@ -119,6 +120,90 @@ def snapshot_row(s: Snapshot, scales: Scales) -> dict:
                                        else np.asarray(s.contact_force, dtype=float))}
 
 
+STABILITY_COLUMNS = ("omega", "omega_bar", "sigma", "sigma_bar", "mu1_abs", "mu1_arg", "mu2_abs",
+                     "mu2_arg", "mu3_abs", "mu3_arg", "multipliers", "span", "products",
+                     "evaluations", "transient_periods", "orbit_residual", "orbit_converged",
+                     "n_nodes", "wall_seconds", "mode", "computed_in_run_id")
+# tables whose rows belong to one run (deleted with it)
+_RUN_TABLES = (SampleRow, SnapshotRow, RunResult, StabilityResultRow)
+
+
+def mode_positions(mode: np.ndarray) -> np.ndarray | None:
+    """The position part of a Floquet mode in the period map's state z (helix_cli.stability.
+    periodmap: z = [x_free / l, theta_free, rates]) as a complex (N, 3) array (x / l; the
+    clamped nodes 0 and 1 zero), scaled to max |node| = 1 with that node's largest component
+    real and positive. None when the length is not that of a clamped DER rod (2 (4N - 8))."""
+    from helix_cli.physics.rod.assembly import node_dofs, theta_dofs
+    z = np.asarray(mode, dtype=complex).ravel()
+    n_free = z.size // 2
+    if z.size % 2 or (n_free + 8) % 4:
+        return None
+    n = (n_free + 8) // 4
+    nd, td = node_dofs(n), theta_dofs(n)
+    held = set(nd[0].tolist()) | set(nd[1].tolist()) | {int(td[0])}
+    free = np.array([d for d in range(4 * n - 1) if d not in held])
+    if free.size != n_free:
+        return None
+    where = {int(d): k for k, d in enumerate(free)}
+    pos = np.zeros((n, 3), dtype=complex)
+    for i in range(2, n):
+        for j in range(3):
+            pos[i, j] = z[where[int(nd[i, j])]]
+    size = np.linalg.norm(pos, axis=1)
+    if not np.any(size > 0):
+        return pos
+    i = int(np.argmax(size))
+    big = pos[i, int(np.argmax(np.abs(pos[i])))]
+    return pos * (np.conj(big) / abs(big)) / size[i]
+
+
+def stability_row(point, scales: Scales, wall_seconds: float | None = None,
+                  n_nodes: int | None = None) -> dict:
+    """A stability_results row (without run_id) from an evaluated omega: a
+    helix_cli.stability StabilityPoint (.omega [rad/s], .growth_rate [1/s], .multipliers
+    (.values complex by modulus, .products, .span [s], .modes), .orbit (.residual,
+    .converged), .evaluations dict, .transient_periods)."""
+    mult, orbit = point.multipliers, point.orbit
+    mu = np.asarray(mult.values, dtype=complex)
+    sigma = float(point.growth_rate)
+    row = {"omega": float(point.omega), "omega_bar": scales.omega_bar(float(point.omega)),
+           "sigma": sigma, "sigma_bar": sigma * scales.time,
+           "multipliers": [[float(m.real), float(m.imag)] for m in mu],
+           "span": _f(getattr(mult, "span", None)),
+           "products": None if getattr(mult, "products", None) is None else int(mult.products),
+           "evaluations": int(sum((getattr(point, "evaluations", None) or {}).values())),
+           "transient_periods": getattr(point, "transient_periods", None),
+           "orbit_residual": _f(getattr(orbit, "residual", None)),
+           "orbit_converged": None if getattr(orbit, "converged", None) is None
+           else bool(orbit.converged),
+           "n_nodes": n_nodes, "wall_seconds": _f(wall_seconds), "mode": None,
+           "computed_in_run_id": None}
+    for k in range(3):
+        has = k < mu.size
+        row[f"mu{k + 1}_abs"] = float(abs(mu[k])) if has else None
+        row[f"mu{k + 1}_arg"] = float(np.angle(mu[k])) if has else None
+    modes = getattr(mult, "modes", None)
+    if modes is not None and np.size(modes):
+        pos = mode_positions(np.asarray(modes)[:, 0])
+        row["mode"] = npy_bytes(pos)
+        if pos is not None and row["n_nodes"] is None:
+            row["n_nodes"] = int(pos.shape[0])
+    return row
+
+
+def _stability_record(m, with_mode: bool) -> StabilityEvaluation:
+    return StabilityEvaluation(
+        id=m["id"], run_id=m["run_id"], omega=m["omega"], omega_bar=m["omega_bar"],
+        sigma=m["sigma"], sigma_bar=m["sigma_bar"],
+        multipliers=tuple(complex(a, b) for a, b in (m["multipliers"] or [])),
+        span=m["span"], products=m["products"], evaluations=m["evaluations"],
+        transient_periods=m["transient_periods"], orbit_residual=m["orbit_residual"],
+        orbit_converged=None if m["orbit_converged"] is None else bool(m["orbit_converged"]),
+        n_nodes=m["n_nodes"], wall_seconds=m["wall_seconds"],
+        computed_in_run_id=m["computed_in_run_id"],
+        mode=npy_load(m["mode"]) if with_mode else None)
+
+
 class RunNotFound(LookupError):
     pass
 
@@ -211,7 +296,7 @@ class Repository:
                 elif len(cur) != 1 or (cur[0].id, cur[0].status) != tuple(replaces):
                     return None
                 elif discard:
-                    for table in (SampleRow, SnapshotRow, RunResult):
+                    for table in _RUN_TABLES:
                         s.execute(delete(table).where(table.run_id == replaces[0]))
                     s.execute(delete(Run).where(Run.id == replaces[0]))
                 else:
@@ -228,7 +313,7 @@ class Repository:
     def delete_run(self, run_id: int) -> None:
         """Delete a run with its samples, snapshots and results (explicit --discard-old)."""
         with self.Session.begin() as s:
-            for table in (SampleRow, SnapshotRow, RunResult):
+            for table in _RUN_TABLES:
                 s.execute(delete(table).where(table.run_id == run_id))
             s.execute(delete(Run).where(Run.id == run_id))
 
@@ -306,6 +391,56 @@ class Repository:
             return
         with self.Session.begin() as s:
             s.execute(SnapshotRow.__table__.insert(), [dict(r, run_id=run_id) for r in rows])
+
+    # ------------------------------------------------------------ stability results
+    def add_stability_results(self, run_id: int, rows: list[dict]) -> None:
+        """Insert stability_results rows (dicts from `stability_row`) of a run in one
+        transaction (computed_in_run_id defaults to run_id); heartbeat."""
+        if not rows:
+            return
+        with self.Session.begin() as s:
+            s.execute(StabilityResultRow.__table__.insert(),
+                      [dict(r, run_id=run_id, created_at=utcnow(),
+                            computed_in_run_id=r.get("computed_in_run_id") or run_id)
+                       for r in rows])
+            s.execute(update(Run).where(Run.id == run_id).values(heartbeat_at=utcnow()))
+
+    def stability_results(self, run_id: int, with_mode: bool = False
+                          ) -> list[StabilityEvaluation]:
+        """The evaluated omegas of a stability run, by omega (mode decoded on request)."""
+        t = StabilityResultRow.__table__
+        with self.engine.connect() as c:
+            rows = c.execute(select(t).where(t.c.run_id == run_id).order_by(t.c.omega))
+            return [_stability_record(r._mapping, with_mode) for r in rows]
+
+    def reuse_stability_results(self, run_id: int, since_run_id: int = 0
+                                ) -> list[StabilityEvaluation]:
+        """Take over into run `run_id` the stability_results of the other attempts of its
+        (experiment, run_key) with id >= since_run_id (an interrupted or failed attempt:
+        its evaluated omegas are not computed again), the newest attempt's row per omega,
+        keeping each row's computed_in_run_id and wall time. Returns every row the run then
+        has (without modes)."""
+        t = StabilityResultRow.__table__
+        with self.Session.begin() as s:
+            run = s.get(Run, run_id)
+            others = list(s.scalars(select(Run.id).where(
+                Run.experiment_id == run.experiment_id, Run.run_key == run.run_key,
+                Run.id != run_id, Run.id >= since_run_id)))
+            have = set(s.scalars(select(t.c.omega).where(t.c.run_id == run_id)))
+            best: dict[float, dict] = {}
+            if others:
+                for r in s.execute(select(t).where(t.c.run_id.in_(others))
+                                   .order_by(t.c.run_id)):
+                    best[r.omega] = dict(r._mapping)
+            new = []
+            for w, r in best.items():
+                if w in have:
+                    continue
+                r = {k: r[k] for k in STABILITY_COLUMNS}
+                new.append(dict(r, run_id=run_id, created_at=utcnow()))
+            if new:
+                s.execute(t.insert(), new)
+        return self.stability_results(run_id)
 
     def sample_rows(self, run_id: int) -> list[dict]:
         cols = [getattr(SampleRow, c) for c in SAMPLE_COLUMNS]

@@ -1,0 +1,128 @@
+"""The worker side of a `protocol.kind: stability` run: omega_b of one point by the stability of
+its periodic orbit (helix_cli.stability.spec.point_omega_b), each evaluated omega reported as
+soon as it is computed.
+
+A stability point is ONE run row (config/resolved.py ResolvedPoint.runs), planned, claimed,
+heart-beaten, interrupted and resumed exactly like a simulation run (runner/coordinator.py).
+Its "samples" are `stability_results` rows, one per evaluated omega, sent to the coordinator
+as ("stab", run_id, [row]) events (store/repository.py stability_row) right after each omega;
+the result (omega_b, half the final bracket) goes to run_results and group_results
+(analysis/stability.py). A new attempt of an interrupted (or failed) run takes over the rows of
+the earlier attempts (Repository.reuse_stability_results) and passes them as `known`, so the
+deterministic Brent search asks for the same omegas and computes none of them twice.
+
+`analyse(point, on_point=None, known=None)` is the analysis a StabilityJob runs (a module-level
+function, pickled into pool and Dask workers; tests pass a fake one). `point_omega_b` here is
+the default: helix_cli.stability.spec.point_omega_b, through a thin adapter for versions of it
+without the `on_point` / `known` keywords.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+
+@dataclass
+class StabilityJob:
+    """What a worker needs for a stability run: the resolved point (ResolvedPoint), the
+    evaluated omegas taken over from earlier attempts (store.records.StabilityEvaluation,
+    any object with .omega [rad/s] and .growth_rate [1/s]) and the analysis."""
+
+    point: object
+    known: tuple = ()
+    analyse: Callable | None = None
+    kwargs: dict = field(default_factory=dict)
+
+
+def _supports_resume(fn) -> bool:
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    return "on_point" in params and "known" in params
+
+
+def point_omega_b(point, on_point=None, known=None, **kwargs):
+    """helix_cli.stability.spec.point_omega_b(point, on_point=..., known=..., **kwargs) ->
+    StabilityResult. For a version without those keywords, the same Brent search with them
+    (the search of helix_cli.stability.search.critical_omega, omegas in `known` not
+    evaluated again, on_point after each newly evaluated one)."""
+    from helix_cli.stability import spec as sspec
+    if _supports_resume(sspec.point_omega_b):
+        return sspec.point_omega_b(point, on_point=on_point, known=known, **kwargs)
+    return _point_omega_b_resumable(point, on_point, known or {}, **kwargs)
+
+
+def _point_omega_b_resumable(point, on_point, known: dict, **kwargs):
+    """Adapter (removed once stability/search.py has `on_point` and `known` on main)."""
+    from scipy.optimize import brentq
+
+    from helix_cli.stability import search as ssearch
+    from helix_cli.stability import spec as sspec
+    p = point.protocol
+    if getattr(p, "kind", None) != "stability":
+        raise ValueError(f"point_omega_b needs a protocol of kind 'stability', got {p.kind!r}")
+    spec = sspec.point_spec(point)
+    points: list = []
+
+    def lookup(omega):
+        for w, q in known.items():
+            if w == omega or abs(w - omega) <= 1e-12 * max(abs(w), abs(omega)):
+                return q
+        return None
+
+    def sigma(omega: float) -> float:
+        q = lookup(omega)
+        if q is None:
+            q = ssearch.growth_rate(lambda w: sspec.spec_period_map(spec, w), omega, **kwargs)
+            if on_point is not None:
+                on_point(q)
+        points.append(q)
+        return q.growth_rate
+
+    lo, hi, rtol = p.omega_lo, p.omega_hi, p.target
+    s_lo, s_hi = sigma(lo), sigma(hi)
+    if s_lo * s_hi > 0.0:
+        raise ssearch.BracketError(
+            f"the growth rate has the same sign at both ends of the bracket: "
+            f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, sigma({hi:g} rad/s) = {s_hi:.4g} 1/s")
+    cache = {lo: s_lo, hi: s_hi}
+    root = brentq(lambda w: cache[w] if w in cache else sigma(w), lo, hi,
+                  xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
+    low = [q.omega for q in points if (q.growth_rate < 0.0) == (s_lo < 0.0)]
+    high = [q.omega for q in points if (q.growth_rate < 0.0) != (s_lo < 0.0)]
+    search = ssearch.CriticalSearch(root, max(w for w in low if w <= root),
+                                    min(w for w in high if w >= root), points)
+    unit = sspec.time_scale(spec)
+    return sspec.StabilityResult(search.omega_b, search.uncertainty, search.omega_b * unit,
+                                 search.uncertainty * unit, search)
+
+
+def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:
+    """Run the job's analysis; emit(row) (a stability_results row, store/repository.py
+    stability_row) after each newly evaluated omega, with its wall time. Returns the result:
+    omega_b, omega_b_err [rad/s] (half the final bracket), omega_bar_b, omega_bar_b_err,
+    bracket [lo, hi] [rad/s], n_omega (omegas the search used), n_new (computed here),
+    n_nodes."""
+    from helix_cli.store.repository import stability_row
+    analyse = job.analyse or point_omega_b
+    n_nodes = getattr(job.point, "n_nodes", None)
+    state = {"t": time.perf_counter(), "new": 0}
+
+    def on_point(pt) -> None:
+        now = time.perf_counter()
+        row = stability_row(pt, scales, wall_seconds=now - state["t"], n_nodes=n_nodes)
+        state["t"], state["new"] = now, state["new"] + 1
+        emit(row)
+
+    known = {k.omega: k for k in job.known}
+    res = analyse(job.point, on_point=on_point, known=known, **job.kwargs)
+    search = res.search
+    return {"omega_b": float(res.omega_b), "omega_b_err": float(res.omega_b_err),
+            "omega_bar_b": float(res.omega_bar_b), "omega_bar_b_err": float(res.omega_bar_b_err),
+            "bracket": [float(search.lo), float(search.hi)],
+            "n_omega": len({q.omega for q in search.points}), "n_new": state["new"],
+            "n_nodes": n_nodes}
