@@ -1,0 +1,200 @@
+"""`protocol.kind: stability` through `helix run` (issue 12): one run row per point, one
+stability_results row per evaluated omega (written as it is computed), run_results and a
+group_results row with omega_b_method 'stability'; resume after SIGKILL without recomputing an
+omega; concurrent processes never compute a point twice; SQLite and PostgreSQL (db_url).
+The analysis is tests/helix_fake_stability.py (a deterministic Brent search on a known
+sigma(omega)); tests/test_stability_e2e.py runs the real one on a tiny rod."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from sqlalchemy import text
+from typer.testing import CliRunner
+
+import helix_fake_solver
+import helix_fake_stability as fake
+from conftest import BASE_YAML, TESTS_DIR
+from helix_cli.cli import app
+from helix_cli.store.engine import make_engine
+from helix_cli.store.repository import Repository
+
+OLD = "kind: constant\n  omega_bar: 341\n  duration_bar: 0.3\n"
+STAB = "kind: stability\n  omega_bar_range: {min: 250, max: 450}\n  target: 1.0e-3\n"
+STAB_YAML = (BASE_YAML.replace(OLD, STAB).replace("name: tiny", "name: stab")
+             + "sweep:\n  wall.distance_ratio: [0.2, 0.342]\n")
+OBJ = {"solver": helix_fake_solver.simulate, "stability": fake.analyse}
+
+PATCHED = ("import sys; sys.path.insert(0, {tests!r}); import helix_fake_solver, "
+           "helix_fake_stability; from helix_cli.cli import app; "
+           "app(sys.argv[1:], prog_name='helix', obj={{'solver': helix_fake_solver.simulate, "
+           "'stability': helix_fake_stability.analyse}})").format(tests=str(TESTS_DIR))
+
+
+def patched(*args):
+    return [sys.executable, "-c", PATCHED, *map(str, args)]
+
+
+def _rows(url, sql, **params):
+    eng = make_engine(url, create=False)
+    try:
+        with eng.connect() as c:
+            return [tuple(r) for r in c.execute(text(sql), params)]
+    finally:
+        eng.dispose()
+
+
+def _count(url, sql) -> int:
+    try:
+        return int(_rows(url, sql)[0][0] or 0)
+    except Exception:  # noqa: BLE001 - tables not created yet
+        return 0
+
+
+def _check_stored(url, n_points=2):
+    """Every point: one completed run, its rows, run_results and group_results consistent."""
+    runs = _rows(url, "SELECT id, status, protocol_kind, omega, wall_distance_ratio FROM runs "
+                      "WHERE NOT archived ORDER BY id")
+    assert len(runs) == n_points, f"{len(runs)} current run rows, want {n_points}: {runs}"
+    repo = Repository(make_engine(url, create=False))
+    groups = {g.run_ids[0]: g for g in repo.group_summaries("stab")}
+    for rid, status, kind, omega, dbar in runs:
+        assert (status, kind, omega) == ("completed", "stability", None), (rid, status, kind,
+                                                                             omega)
+        ev = repo.stability_results(rid, with_mode=True)
+        omegas = [e.omega for e in ev]
+        assert len(omegas) == len(set(omegas)) >= 3, f"run {rid}: evaluated omegas {omegas}"
+        unit = repo.run_records(run_ids=[rid])[0].scales.time
+        for e in ev:
+            want = math.exp((e.omega_bar - 250) / 60) - math.exp((fake.OMEGA_BAR_B - 250) / 60)
+            assert e.sigma_bar == pytest.approx(want, rel=1e-9, abs=1e-12), \
+                f"run {rid}: sigma_bar {e.sigma_bar} at omega_bar {e.omega_bar}, want {want}"
+            assert e.sigma == pytest.approx(e.sigma_bar / unit, rel=1e-12)
+            assert e.mode.shape == (20, 3) and e.mode.dtype == complex, e.mode.shape
+            size = np.linalg.norm(e.mode, axis=1)
+            assert size[:2].max() == 0 and size.max() == pytest.approx(1.0), size
+            assert abs(e.multipliers[0]) == pytest.approx(math.exp(e.sigma * e.span))
+        res = repo.summaries([rid])[rid]
+        root = res.omega_bar_b_stability
+        assert abs(root - fake.OMEGA_BAR_B) <= 1e-3 * fake.OMEGA_BAR_B, \
+            f"run {rid}: omega_bar_b {root}, the fake's threshold {fake.OMEGA_BAR_B}"
+        below = max(e.omega_bar for e in ev if e.sigma < 0)
+        above = min(e.omega_bar for e in ev if e.sigma >= 0)
+        assert res.omega_bar_b_stability_err == pytest.approx(0.5 * (above - below)), \
+            (res.omega_bar_b_stability_err, below, above)
+        assert res.omega_bar_b_stability_err <= 1e-3 * root, \
+            f"bracket half-width {res.omega_bar_b_stability_err} above the target"
+        g = groups[rid]
+        assert g.omega_b_method == "stability" and g.omega_bar_b == pytest.approx(root), g
+        assert g.omega_bar_b_ci95 == pytest.approx(res.omega_bar_b_stability_err)
+        assert g.wall_distance_ratio == pytest.approx(dbar)
+    repo.engine.dispose()
+
+
+def test_helix_run_stores_a_stability_point(write_exp, db_url):
+    path = write_exp(STAB_YAML)
+    r = CliRunner().invoke(app, ["run", str(path), "--db", db_url], obj=OBJ)
+    assert r.exit_code == 0, r.output
+    _check_stored(db_url)
+    n = _count(db_url, "SELECT count(*) FROM stability_results")
+    r = CliRunner().invoke(app, ["run", str(path), "--db", db_url], obj=OBJ)
+    assert r.exit_code == 0 and "0 to do" in r.output, r.output
+    assert _count(db_url, "SELECT count(*) FROM stability_results") == n, "a rerun adds rows"
+    r = CliRunner().invoke(app, ["groups", "--db", db_url, "-e", "stab"], obj=OBJ)
+    assert r.exit_code == 0 and "stability" in r.output, r.output
+
+
+def test_helix_run_stability_with_two_workers(write_exp, db_url):
+    path = write_exp(STAB_YAML)
+    r = subprocess.run(patched("run", path, "--db", db_url, "--workers", 2),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    _check_stored(db_url)
+
+
+def test_stability_bracket_without_a_sign_change_fails_the_point(write_exp, sqlite_url):
+    path = write_exp(STAB_YAML.replace("min: 250, max: 450", "min: 350, max: 450"))
+    r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url], obj=OBJ)
+    assert r.exit_code == 1, r.output
+    msgs = _rows(sqlite_url, "SELECT status, message FROM runs")
+    assert all(s == "failed" and "same sign at both ends of the bracket" in m
+               for s, m in msgs), msgs
+
+
+def _log_omegas(path) -> list[tuple[int, float]]:
+    if not os.path.exists(path):
+        return []
+    with open(path) as fh:
+        return [(int(a), float(b)) for a, b in (line.split() for line in fh if line.strip())]
+
+
+@pytest.mark.parametrize("workers", [1, 2], ids=["serial", "workers2"])
+def test_resume_after_sigkill_recomputes_no_omega(write_exp, db_url, tmp_path, workers):
+    """SIGKILL the coordinator after a few evaluated omegas; the rerun marks the run stale,
+    takes its rows over and finishes without computing any omega again."""
+    psutil = pytest.importorskip("psutil")
+    path = write_exp(STAB_YAML)
+    log = tmp_path / "omegas.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.2", HELIX_FAKE_STAB_LOG=str(log))
+    proc = subprocess.Popen(patched("run", path, "--db", db_url, "--workers", workers),
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while _count(db_url, "SELECT count(*) FROM stability_results") < 3:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
+        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
+        time.sleep(0.05)
+    kids = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    for pid in kids:      # the pool's workers notice their coordinator is gone
+        try:
+            psutil.Process(pid).wait(timeout=30)
+        except psutil.NoSuchProcess:
+            pass
+    # rows of the points not completed at the kill: the rerun must take every one over
+    before = _rows(db_url, "SELECT s.run_id, s.omega FROM stability_results s JOIN runs r ON "
+                           "s.run_id = r.id WHERE r.status <> 'completed'")
+    kept = _count(db_url, "SELECT count(*) FROM stability_results s JOIN runs r ON "
+                          "s.run_id = r.id WHERE r.status = 'completed'")
+    assert before, "the kill came after every point had completed"
+    n_log = len(_log_omegas(log))     # includes omegas in flight at the kill (never stored)
+    r = subprocess.run(patched("run", path, "--db", db_url, "--workers", workers), env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    assert "taken over from earlier attempts" in r.stderr, r.stderr[-3000:]
+    _check_stored(db_url)
+    new = _log_omegas(log)[n_log:]
+    current = _count(db_url, "SELECT count(*) FROM stability_results s JOIN runs r ON "
+                             "s.run_id = r.id WHERE NOT r.archived")
+    reused = _count(db_url, "SELECT count(*) FROM stability_results s JOIN runs r ON "
+                            "s.run_id = r.id WHERE NOT r.archived AND "
+                            "s.computed_in_run_id <> s.run_id")
+    assert reused == len(before), f"{reused} rows taken over, {len(before)} were stored"
+    assert len(new) == current - reused - kept, \
+        f"the rerun evaluated {len(new)} omegas for {current - reused - kept} new rows: a " \
+        "stored omega was computed again"
+
+
+def test_two_processes_racing_compute_each_point_once(write_exp, db_url, tmp_path):
+    path = write_exp(STAB_YAML)
+    log = tmp_path / "omegas.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.05", HELIX_FAKE_STAB_LOG=str(log))
+    procs = [subprocess.Popen(patched("run", path, "--db", db_url), env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for _ in range(2)]
+    for p in procs:
+        out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, out.decode() + err.decode()[-3000:]
+    _check_stored(db_url)
+    n_rows = _count(db_url, "SELECT count(*) FROM stability_results")
+    done = _log_omegas(log)
+    assert len(done) == n_rows, f"{len(done)} evaluations by the two processes for {n_rows} " \
+                                "stored omegas: a point was computed twice"
+    assert _count(db_url, "SELECT count(*) FROM runs") == 2, "more than one attempt per point"
