@@ -626,13 +626,23 @@ def report(figure: str = typer.Option(..., "--figure", help="Figure id of the pa
                "defaults (repeatable), e.g. --experiment wall-shifts."),
            partial: bool = typer.Option(
                False, "--partial", help="Draw what the database holds even when runs are "
-               "missing (the exit code stays 1).")):
+               "missing (the exit code stays 1)."),
+           method: Optional[str] = typer.Option(
+               None, "--method", help="Figs. 7 and 8: omega_b of the tau-fit, of the "
+               "stability analysis, or both overlaid: tau | stability | both (default: tau "
+               "when present, else stability).")):
     """Make a figure of the paper from the database (never reruns a simulation)."""
-    from helix_cli.report import FIGURE_IDS, FIGURES, make_figure, normalize_id
+    from helix_cli.report import FIGURE_IDS, FIGURES, METHOD_FIGURES, make_figure, normalize_id
+    from helix_cli.report.wall_shifts import METHODS
     from helix_cli.store.engine import sqlite_path
     fid = normalize_id(figure)
     if fid not in FIGURES:
         raise _fail(f"--figure {figure!r}: allowed {', '.join(FIGURE_IDS)}", 2)
+    if method is not None and method not in METHODS:
+        raise _fail(f"--method {method!r}: allowed {', '.join(METHODS)}", 2)
+    if method is not None and fid not in METHOD_FIGURES:
+        raise _fail(f"--method {method!r}: only figures {', '.join(METHOD_FIGURES)} take it, "
+                    f"not --figure {figure}", 2)
     if reference is not None:
         from helix_cli.report.wall_shifts import parse_reference
         try:
@@ -651,7 +661,7 @@ def report(figure: str = typer.Option(..., "--figure", help="Figure id of the pa
     try:
         res = make_figure(fid, _db_url(db), out, reference,
                           experiments=list(experiment) if experiment else None,
-                          partial=partial)
+                          partial=partial, method=method)
     except OSError as exc:  # the folder was checked above: a full disk, a file in the way
         raise _fail(f"--out {out}: cannot write Fig. {fid}: {exc.strerror or exc}"
                     + (f" ({exc.filename})" if exc.filename else ""),
@@ -710,7 +720,12 @@ def validate(experiment: Path = typer.Argument(..., help="Experiment file (YAML)
         row("omegas", "omega", ", ".join(_g(x) for x in pr["omegas"]), "rad/s",
             ", ".join(_g(x) for x in pr["omega_bars"]))
         row("buckling threshold", "h_bar", pr["threshold"], "", "")
-    row("duration", "t", pr["duration"], "s", pr["duration_bar"])
+    if pr["kind"] == "stability":
+        row("bracket of omega_b", "omega", " .. ".join(_g(x) for x in pr["omega_range"]),
+            "rad/s", " .. ".join(_g(x) for x in pr["omega_bar_range"]))
+        row("relative precision", "target", pr["target"], "", "")
+    else:
+        row("duration", "t", pr["duration"], "s", pr["duration_bar"])
     row("Reynolds number", "Re", pr.get("reynolds_max"), "", "")
     nodes = num["nodes"]
     row("nodes", "N", f"{num['n_nodes_estimate']}" + (" (auto: paper's rule)"

@@ -2,8 +2,8 @@
 (analyse(point, on_point=None, known=None) -> StabilityResult), for runner tests that must not
 depend on the real Floquet analysis.
 
-sigma_bar(omega_bar) = exp((omega_bar - 250) / 60) - exp((OMEGA_BAR_B - 250) / 60) (convex, like
-the real one; sigma = sigma_bar / (mu l^4 / EI)); the
+sigma_bar(omega_bar) = exp((omega_bar - 250) / 60) - exp((threshold - 250) / 60) (convex, like
+the real one; sigma = sigma_bar / (mu l^4 / EI); threshold(point): OMEGA_BAR_B (1 - 0.02 / D_bar)); the
 search is scipy's brentq on the bracket of the point's protocol to its target, like
 helix_cli.stability.search.critical_omega: deterministic, so a resumed search asks for the
 same omegas. Omegas in `known` are not evaluated; on_point gets every new one. The bracket
@@ -65,9 +65,16 @@ class FakeResult:
     search: FakeSearch
 
 
+def threshold(point) -> float:
+    """The fake's omega_bar_b: OMEGA_BAR_B without a wall, lower by 2 % / D_bar near one."""
+    d = point.wall_distance_ratio
+    return OMEGA_BAR_B if d is None else OMEGA_BAR_B * (1.0 - 0.02 / d)
+
+
 def _evaluate(point, omega: float) -> FakePoint:
     unit = point.scales.time
-    sigma = (np.exp((omega * unit - 250.0) / 60.0) - np.exp((OMEGA_BAR_B - 250.0) / 60.0)) / unit
+    sigma = (np.exp((omega * unit - 250.0) / 60.0)
+             - np.exp((threshold(point) - 250.0) / 60.0)) / unit
     span = 2.0 * np.pi / omega
     mu = np.exp(sigma * span) * np.exp(1j * np.array([0.2, -0.2, 0.0]))
     mu[2] = 0.5

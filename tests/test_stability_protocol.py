@@ -65,23 +65,31 @@ def test_stability_protocol_errors_name_the_field(protocol, path):
     assert path in paths, f"errors {paths} do not name {path}"
 
 
-def test_stability_point_has_no_runs():
-    pt = resolve_text(_text("kind: stability\n  omega_bar_range: {min: 200, max: 600}\n")).points[0]
-    with pytest.raises(UserError, match="stability"):
-        pt.runs()
+def test_stability_point_is_one_run_keyed_by_its_bracket():
+    """A stability point is one run (no omega column); its run_key changes with the bracket
+    and the target, not with output settings."""
+    def run(proto, extra=""):
+        pt = resolve_text(_text(proto).replace("output: {", extra + "output: {")).points[0]
+        runs = pt.runs()
+        assert len(runs) == 1, f"{len(runs)} runs of a stability point, want 1"
+        return runs[0]
+    base = run("kind: stability\n  omega_bar_range: {min: 200, max: 600}\n")
+    assert base.columns()["omega"] is None and base.kind == "stability", base.columns()
+    assert base.to_params()["protocol"]["kind"] == "stability"
+    other = run("kind: stability\n  omega_bar_range: {min: 200, max: 500}\n")
+    finer = run("kind: stability\n  omega_bar_range: {min: 200, max: 600}\n  target: 1.0e-4\n")
+    assert len({base.run_key, other.run_key, finer.run_key}) == 3, "bracket/target not in key"
 
 
-def test_helix_run_of_a_stability_file_is_refused_before_anything_is_written(write_exp,
-                                                                             tmp_path):
-    """Stability points are not run by `helix run` yet (issue 12 is open): exit 2, one
-    message naming protocol.kind, and no database file."""
+def test_helix_run_of_a_bad_stability_file_writes_nothing(write_exp, tmp_path):
+    """A reversed bracket: exit 2, one message naming the field, and no database file."""
     from typer.testing import CliRunner
 
     from conftest import FAKE_OBJ
     from helix_cli.cli import app
-    path = write_exp(_text("kind: stability\n  omega_bar_range: {min: 200, max: 600}\n"))
+    path = write_exp(_text("kind: stability\n  omega_bar_range: {min: 600, max: 200}\n"))
     db = tmp_path / "never.sqlite"
     r = CliRunner().invoke(app, ["run", str(path), "--db", str(db)], obj=FAKE_OBJ)
     assert r.exit_code == 2, r.output
-    assert "protocol.kind" in r.stderr and "Traceback" not in r.output, r.stderr
+    assert "protocol.omega_bar_range.max" in r.stderr and "Traceback" not in r.output, r.stderr
     assert not db.exists(), "a refused run writes nothing"

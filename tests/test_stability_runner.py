@@ -72,8 +72,9 @@ def _check_stored(url, n_points=2):
         omegas = [e.omega for e in ev]
         assert len(omegas) == len(set(omegas)) >= 3, f"run {rid}: evaluated omegas {omegas}"
         unit = repo.run_records(run_ids=[rid])[0].scales.time
+        wb = fake.OMEGA_BAR_B * (1 - 0.02 / dbar)
         for e in ev:
-            want = math.exp((e.omega_bar - 250) / 60) - math.exp((fake.OMEGA_BAR_B - 250) / 60)
+            want = math.exp((e.omega_bar - 250) / 60) - math.exp((wb - 250) / 60)
             assert e.sigma_bar == pytest.approx(want, rel=1e-9, abs=1e-12), \
                 f"run {rid}: sigma_bar {e.sigma_bar} at omega_bar {e.omega_bar}, want {want}"
             assert e.sigma == pytest.approx(e.sigma_bar / unit, rel=1e-12)
@@ -83,8 +84,7 @@ def _check_stored(url, n_points=2):
             assert abs(e.multipliers[0]) == pytest.approx(math.exp(e.sigma * e.span))
         res = repo.summaries([rid])[rid]
         root = res.omega_bar_b_stability
-        assert abs(root - fake.OMEGA_BAR_B) <= 1e-3 * fake.OMEGA_BAR_B, \
-            f"run {rid}: omega_bar_b {root}, the fake's threshold {fake.OMEGA_BAR_B}"
+        assert abs(root - wb) <= 1e-3 * wb, f"run {rid}: omega_bar_b {root}, the fake's {wb}"
         below = max(e.omega_bar for e in ev if e.sigma < 0)
         above = min(e.omega_bar for e in ev if e.sigma >= 0)
         assert res.omega_bar_b_stability_err == pytest.approx(0.5 * (above - below)), \

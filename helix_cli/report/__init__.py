@@ -20,6 +20,13 @@ is used when the full one is not in the database; `experiments=` overrides):
   S4  total radial force F_r vs t                                  figS3
   S5  tau vs omega and the Eq. S6 fit                              figS5
   postbuckling  h_bar after buckling near the wall vs 0.3-0.6      postbuckling
+  stability     sigma_bar(omega_bar) and the unstable mode of       stability-fig7
+                protocol.kind: stability points
+
+Figs. 7 and 8 take `method` ('tau' | 'stability' | 'both'; None = tau when present, else
+stability: report/wall_shifts.py); with 'stability' or 'both' they also read the figure's
+stability experiments (Figure.stability, e.g. 'stability-fig7'), and by default those too
+when present.
 
 Status: 0 complete; 1 the database does not hold enough (ReportResult.missing says what;
 no figure is drawn unless partial=True, then an incomplete one marked as such); 2 bad
@@ -31,21 +38,24 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, NamedTuple
 
-from helix_cli.report import (buckling_times, flow, postbuckling, propulsion, radial, strains,
-                              wall_shifts)
+from helix_cli.report import (buckling_times, flow, postbuckling, propulsion, radial, stability,
+                              strains, wall_shifts)
 from helix_cli.report.common import ReportResult, print_table
 from helix_cli.report.data import DatabaseMissing, open_report_data
 
-__all__ = ["make_figure", "ReportResult", "FIGURES", "FIGURE_IDS", "Figure", "normalize_id"]
+__all__ = ["make_figure", "ReportResult", "FIGURES", "FIGURE_IDS", "Figure", "normalize_id",
+           "METHOD_FIGURES"]
 
 
 class Figure(NamedTuple):
     """One entry of the registry: function(data, experiments, out_dir, *, reference=None,
-    partial=False) -> ReportResult, and the experiments it reads by default (empty: the
-    figure needs no database, data is None)."""
+    partial=False[, method=None]) -> ReportResult, the experiments it reads by default
+    (empty: the figure needs no database, data is None) and, for a figure that takes
+    `method`, the experiments of its stability points."""
 
     function: Callable[..., ReportResult]
     experiments: tuple[str, ...]
+    stability: tuple[str, ...] = ()
 
 
 FIGURES: dict[str, Figure] = {
@@ -53,15 +63,17 @@ FIGURES: dict[str, Figure] = {
     "3": Figure(flow.figure_3, ("fig3",)),
     "5": Figure(propulsion.figure_5, ("fig5",)),
     "6": Figure(wall_shifts.figure_6, ("fig6",)),
-    "7": Figure(wall_shifts.figure_7, ("fig7",)),
-    "8": Figure(wall_shifts.figure_8, ("fig8", "fig8-radius")),
+    "7": Figure(wall_shifts.figure_7, ("fig7",), ("stability-fig7",)),
+    "8": Figure(wall_shifts.figure_8, ("fig8", "fig8-radius"), ("stability-fig8",)),
     "S1": Figure(strains.figure_S1, ("fig3",)),
     "S2": Figure(strains.figure_S2, ("fig3",)),
     "S3": Figure(radial.figure_S3, ("figS3",)),
     "S4": Figure(radial.figure_S4, ("figS3",)),
     "S5": Figure(buckling_times.figure_S5, ("figS5",)),
     "postbuckling": Figure(postbuckling.figure_postbuckling, ("postbuckling",)),
+    "stability": Figure(stability.figure_stability, ("stability-fig7",)),
 }
+METHOD_FIGURES = tuple(k for k, f in FIGURES.items() if f.stability)
 FIGURE_IDS = tuple(FIGURES)
 
 
@@ -74,7 +86,8 @@ def normalize_id(figure_id: str) -> str:
 
 def make_figure(figure_id: str, db_url: str | None, out_dir: Path, reference=None, *,
                 experiments: list[str] | None = None, partial: bool = False,
-                quiet: bool = False, console=None) -> ReportResult:
+                quiet: bool = False, console=None, method: str | None = None
+                ) -> ReportResult:
     """Make one figure of the paper from the database at db_url.
 
     figure_id: one of FIGURE_IDS (case-insensitive, 'fig5' accepted).
@@ -87,7 +100,10 @@ def make_figure(figure_id: str, db_url: str | None, out_dir: Path, reference=Non
     experiments: experiment names to read instead of the figure's defaults (FIGURES).
     partial: draw what is there even when runs are missing (status stays 1).
     quiet: do not print the table; console: a rich Console to print to.
+    method: Figs. 7 and 8 (METHOD_FIGURES): 'tau' | 'stability' | 'both' (None: tau when
+        present, else stability; report/wall_shifts.py); any other figure: must be None.
     """
+    from helix_cli.report.wall_shifts import METHODS
     fid = normalize_id(figure_id)
     out_dir = Path(out_dir)
     if fid not in FIGURES:
@@ -95,17 +111,29 @@ def make_figure(figure_id: str, db_url: str | None, out_dir: Path, reference=Non
                            missing=[f"unknown figure id {figure_id!r}: one of "
                                     f"{', '.join(FIGURE_IDS)}"])
         return _finish(res, quiet, console)
-    fn, defaults = FIGURES[fid]
+    if method is not None and (fid not in METHOD_FIGURES or method not in METHODS):
+        why = (f"method {method!r}: allowed {', '.join(METHODS)}" if method not in METHODS
+               else f"method applies to figures {', '.join(METHOD_FIGURES)}, not {fid}")
+        return _finish(ReportResult(fid, status=2, missing=[why]), quiet, console)
+    fn, defaults, stab = FIGURES[fid]
     if not defaults:
         return _finish(fn(None, [], out_dir, reference=reference, partial=partial),
                        quiet, console)
+    kw = {"method": method} if fid in METHOD_FIGURES else {}
+    if method == "stability":
+        defaults = stab
+    elif method == "both":
+        defaults = defaults + stab
     try:
         data = open_report_data(db_url)
         names, absent = data.pick_experiments(defaults, experiments)
+        if method is None and not experiments and stab:
+            have = data.experiments()
+            names += [n for n in stab if n in have and n not in names]
     except DatabaseMissing as exc:
         return _finish(ReportResult(fid, status=2, missing=[str(exc)]), quiet, console)
     try:
-        res = fn(data, names, out_dir, reference=reference, partial=partial) if names \
+        res = fn(data, names, out_dir, reference=reference, partial=partial, **kw) if names \
             else ReportResult(fid)
     except ValueError as exc:  # e.g. an unreadable reference
         return _finish(ReportResult(fid, status=2, missing=[str(exc)]), quiet, console)

@@ -22,9 +22,10 @@ import numpy as np
 from sqlalchemy.exc import OperationalError, ProgrammingError
 
 from helix_cli.analysis.grouping import group_key
-from helix_cli.analysis.groups import analysis_record, stale_groups
+from helix_cli.analysis.groups import analysis_record, method_kind, stale_groups
 from helix_cli.store.engine import make_engine, resolve_url, sqlite_path
-from helix_cli.store.records import GroupSummary, RunRecord, RunSummary, fmt_dbar
+from helix_cli.store.records import (GroupSummary, RunRecord, RunSummary, StabilityEvaluation,
+                                     fmt_dbar)
 from helix_cli.store.repository import Repository
 
 __all__ = ["ReportData", "DatabaseMissing", "open_report_data", "fmt_dbar", "expected_groups"]
@@ -155,7 +156,8 @@ class ReportData:
     def groups(self, experiment_names: Iterable[str]
                ) -> tuple[list[GroupSummary], list[str]]:
         """Stored group summaries of the experiments (a group key present in several of
-        them is taken from the first) and missing-messages for experiments whose
+        them is taken from the first; stability rows and the others are different groups,
+        analysis.groups.method_kind) and missing-messages for experiments whose
         group_results do not match their completed runs."""
         out: dict[tuple, GroupSummary] = {}
         missing = []
@@ -169,7 +171,7 @@ class ReportData:
                                + f"): run `helix groups --refresh -e {name}`")
                 continue
             for g in stored:
-                k = group_key(g)
+                k = group_key(g) + (method_kind(g),)
                 if k not in out:
                     out[k] = g
                 elif out[k].omega_b != g.omega_b:
@@ -179,6 +181,12 @@ class ReportData:
                         f"and '{name}' with different omega_b ({out[k].omega_b} vs "
                         f"{g.omega_b}); '{out[k].experiment}' is used")
         return list(out.values()), missing
+
+    # ------------------------------------------------------------ stability results
+    def stability_results(self, run_id: int, with_mode: bool = False
+                          ) -> list[StabilityEvaluation]:
+        """The evaluated omegas of a stability run, by omega (Repository.stability_results)."""
+        return self.repo.stability_results(run_id, with_mode=with_mode)
 
     # ---------------------------------------------------------------------- samples
     def samples(self, run_id: int) -> dict[str, np.ndarray]:
@@ -222,7 +230,9 @@ class ReportData:
                 if done >= g["n_runs"]:
                     continue
                 bad = [r for r in rs if not r.completed]
-                detail = "; ".join(f"run {r.id} (omega_bar={r.omega_bar:.4g}) {r.status}"
+                detail = "; ".join(f"run {r.id} ("
+                                   + ("stability" if r.omega_bar is None
+                                      else f"omega_bar={r.omega_bar:.4g}") + f") {r.status}"
                                    + (f": {_first_line(r.message)}" if r.message else "")
                                    for r in bad[:5])
                 if len(bad) > 5:

@@ -17,6 +17,13 @@ Fig. 7: (a) Delta omega_b and (b) Delta F_M vs D_bar, reference no wall, with th
     1/sigma^2 is reported alongside.
 Fig. 8: Delta omega_b (a) and Delta F_M (b) at D_bar = 0.2 vs lambda/l at r_h/l = 0.0542
     (1) and vs r_h/l at lambda/l = 0.236 (2), reference no wall.
+
+Figs. 7 and 8 take `method`: 'tau' (the groups of simulation runs: Eq. S6 fit, ramp or
+bracket), 'stability' (the group rows of `protocol.kind: stability` points,
+analysis/stability.py; they have no F_M, so the F_M panels stay empty) or 'both' (Delta
+omega_b of the two overlaid, F_M from the tau groups); None = 'tau' when the experiments hold
+tau groups, else 'stability'. The shifts of each method are taken against the reference of
+the same method. The CSV has a `method` column.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import numpy as np
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from helix_cli.analysis.grouping import same_ratio
+from helix_cli.analysis.groups import method_kind
 from helix_cli.analysis.shifts import compute_shifts, fit_inverse_distance
 from helix_cli.report.common import (REPRESENTATIVE, ReportResult, finite, new_figure,
                                      save_figure, write_csv)
@@ -35,6 +43,17 @@ from helix_cli.report.data import ReportData
 from helix_cli.store.records import fmt_dbar
 
 FIG8_D_BAR = 0.2
+METHODS = ("tau", "stability", "both")
+_STYLE = {"tau": dict(fmt="o", color="tab:blue", label="simulations (helix, tau-fit)"),
+          "stability": dict(fmt="D", color="tab:green", mfc="none",
+                            label="simulations (helix, stability)")}
+
+
+def check_method(method) -> str | None:
+    """None or one of METHODS; ValueError (naming the allowed values) otherwise."""
+    if method is None or method in METHODS:
+        return method
+    raise ValueError(f"method {method!r}: allowed {', '.join(METHODS)}")
 
 
 def parse_reference(reference, default):
@@ -51,11 +70,18 @@ def parse_reference(reference, default):
     return float(reference)
 
 
-def _shift_rows(data: ReportData, experiments: list[str], reference, res: ReportResult):
-    """Groups and their shifts for the runs of the experiments."""
+def _shift_rows(data: ReportData, experiments: list[str], reference, res: ReportResult,
+                method: str | None = "tau"):
+    """Groups and their shifts for the runs of the experiments, of one method ('tau' |
+    'stability'; None: 'tau' if there are tau groups, else 'stability'), each row with its
+    method. Returns (rows, the method used)."""
     res.missing += data.missing_runs(experiments)
-    summaries, stale = data.groups(experiments)
+    every, stale = data.groups(experiments)
     res.missing += stale
+    if method is None:
+        method = "tau" if any(method_kind(g) == "tau" for g in every) or not every \
+            else "stability"
+    summaries = [g for g in every if method_kind(g) == method]
     shifts = compute_shifts(summaries, reference=reference)
     out = []
     for g, s in zip(summaries, shifts):
@@ -72,14 +98,31 @@ def _shift_rows(data: ReportData, experiments: list[str], reference, res: Report
             "d_F_M": s["d_F_M"], "d_F_M_sigma": s["d_F_M_sigma"],
             "d_F_M_extrapolated": s["d_F_M_extrapolated"],
             "reference": "no wall" if reference == "no_wall" else reference,
-            "n_runs": g.n_runs,
+            "n_runs": g.n_runs, "method": method,
         }
         out.append(row)
         where = (f"D_bar = {fmt_dbar(g.wall_distance_ratio)}, lambda/l = {g.pitch_ratio}, "
                  f"r_h/l = {g.radius_ratio}")
+        if method == "stability":
+            where += " (stability)"
         for f in list(g.flags) + list(s["flags"]):
+            if method == "stability" and "F_M" in f:
+                continue        # a stability point never has F_M: said once, by the figure
             res.notes.append(f"{where}: {f}")
-    return out
+    return out, method
+
+
+def _method_rows(data, experiments, ref, res, method):
+    """{method: rows} for the figure's `method` (module doc): one entry, or both."""
+    method = check_method(method)
+    if method == "both":
+        return {m: _shift_rows(data, experiments, ref, res, m)[0]
+                for m in ("tau", "stability")}
+    rows, used = _shift_rows(data, experiments, ref, res, method)
+    if used == "stability":
+        res.notes.append("omega_b from the stability analysis (protocol.kind: stability); "
+                         "stability points have no F_M, so Delta F_M is not drawn")
+    return {used: rows}
 
 
 def _nearest(values, target: float) -> float | None:
@@ -130,7 +173,7 @@ def figure_6(data: ReportData, experiments: list[str], out_dir: Path, reference=
              partial: bool = False) -> ReportResult:
     res = ReportResult("6")
     ref = parse_reference(reference, 0.273)
-    rows = _shift_rows(data, experiments, ref, res)
+    rows, _ = _shift_rows(data, experiments, ref, res, None)
     _check_ref(rows, ref, "omega_b", res)
     pts = [r for r in rows if r["D_bar"] is not None and r["d_omega_b"] is not None]
     if len([p for p in pts if not _is_ref(p, ref)]) < 1:
@@ -165,17 +208,27 @@ def figure_6(data: ReportData, experiments: list[str], out_dir: Path, reference=
 
 
 # ---------------------------------------------------------------------------- Fig. 7
+def _wall_rows(rows, ref):
+    return sorted([r for r in rows if r["D_bar"] is not None and not _is_ref(r, ref)],
+                  key=lambda r: r["D_bar"])
+
+
 def figure_7(data: ReportData, experiments: list[str], out_dir: Path, reference=None,
-             partial: bool = False) -> ReportResult:
+             partial: bool = False, method: str | None = None) -> ReportResult:
     res = ReportResult("7")
     ref = parse_reference(reference, "no_wall")
-    rows = _shift_rows(data, experiments, ref, res)
-    _check_ref(rows, ref, "F_M", res)
-    wall = sorted([r for r in rows if r["D_bar"] is not None and not _is_ref(r, ref)],
-                  key=lambda r: r["D_bar"])
+    by_method = _method_rows(data, experiments, ref, res, method)
+    rows = by_method.get("tau", [])
+    if "tau" in by_method:
+        _check_ref(rows, ref, "F_M", res)
+    stab = by_method.get("stability")
+    if stab is not None:
+        _check_ref(stab, ref, "omega_b", res)
+    wall = _wall_rows(rows, ref)
     wb = [r for r in wall if r["d_omega_b"] is not None]
+    wb_stab = [r for r in _wall_rows(stab or [], ref) if r["d_omega_b"] is not None]
     fm = [r for r in wall if r["d_F_M"] is not None]
-    if len(fm) < 2:
+    if "tau" in by_method and len(fm) < 2:
         res.missing.append(f"only {len(fm)} wall distance(s) with Delta F_M: the fit of "
                            "Eq. 26 needs at least 2")
     fits = {}
@@ -193,24 +246,27 @@ def figure_7(data: ReportData, experiments: list[str], out_dir: Path, reference=
                          "exponent_ci95": f.exponent_ci95, "prefactor": f.prefactor})
         for fl in f.flags:
             res.notes.append(f"fit ({name}): {fl}")
-    res.table = [{"kind": "group", **r} for r in rows] + fit_rows
+    every = rows + (stab or [])
+    res.table = [{"kind": "group", **r} for r in every] + fit_rows
     res.summary = [{"D_bar": fmt_dbar(r["D_bar"]), "d_omega_b %": _pct(r["d_omega_b"]),
                     "sigma %": _pct(r["d_omega_b_sigma"]), "d_F_M %": _pct(r["d_F_M"]),
                     "sigma_F %": _pct(r["d_F_M_sigma"]), "omega_b_method": r["omega_b_method"]}
-                   for r in sorted(rows, key=lambda r: np.inf if r["D_bar"] is None
-                                   else r["D_bar"])]
+                   for r in sorted(every, key=lambda r: (np.inf if r["D_bar"] is None
+                                                         else r["D_bar"], r["method"]))]
     res.summary += [{"D_bar": fr["kind"], "d_F_M %": None,
                      "d_omega_b %": f"C_F = {fr['C_F']:.4g} +- {fr['C_F_ci95']:.2g}",
                      "sigma %": f"exponent {fr['exponent']:.3g} +- {fr['exponent_ci95']:.2g}"
                      if finite(fr["exponent"]) else None} for fr in fit_rows]
-    if not (wb or fm) or (res.missing and not partial):
+    if not (wb or fm or wb_stab) or (res.missing and not partial):
         return res
     fig = new_figure(11.0, 4.6)
     ax_w, ax_f = fig.subplots(1, 2)
-    if wb:
-        _errorbar(ax_w, [r["D_bar"] for r in wb], [_pct(r["d_omega_b"]) for r in wb],
-                  [_pct(r["d_omega_b_sigma"]) for r in wb], fmt="o", color="tab:blue",
-                  label="simulations (helix)")
+    for m, pts in (("tau", wb), ("stability", wb_stab)):
+        if pts:
+            _errorbar(ax_w, [r["D_bar"] for r in pts], [_pct(r["d_omega_b"]) for r in pts],
+                      [_pct(r["d_omega_b_sigma"]) for r in pts],
+                      **(_STYLE[m] if len(by_method) > 1 or m == "stability"
+                         else dict(fmt="o", color="tab:blue", label="simulations (helix)")))
     ax_w.axhline(0.0, color="0.6", lw=0.8)
     ax_w.set(xlabel=r"$\bar D = D/l$", ylabel=r"$\Delta\bar\omega_b$ [%]",
              title=r"(a) shift in buckling velocity (reference $\bar D=\infty$)")
@@ -246,10 +302,16 @@ def figure_7(data: ReportData, experiments: list[str], out_dir: Path, reference=
 
 # ---------------------------------------------------------------------------- Fig. 8
 def figure_8(data: ReportData, experiments: list[str], out_dir: Path, reference=None,
-             partial: bool = False, d_bar: float = FIG8_D_BAR) -> ReportResult:
+             partial: bool = False, d_bar: float = FIG8_D_BAR,
+             method: str | None = None) -> ReportResult:
     res = ReportResult("8")
     ref = parse_reference(reference, "no_wall")
-    rows = _shift_rows(data, experiments, ref, res)
+    by_method = _method_rows(data, experiments, ref, res, method)
+    rows = by_method.get("tau", [])
+    stab_at_d = [r for r in by_method.get("stability", [])
+                 if r["D_bar"] is not None and same_ratio(r["D_bar"], d_bar)]
+    if "tau" not in by_method:      # stability only: its rows take the place of the tau rows
+        rows, stab_at_d = by_method["stability"], []
     at_d = [r for r in rows if r["D_bar"] is not None and same_ratio(r["D_bar"], d_bar)]
     if not at_d:
         res.missing.append(f"no runs at D_bar = {d_bar}")
@@ -267,9 +329,10 @@ def figure_8(data: ReportData, experiments: list[str], out_dir: Path, reference=
                    key=lambda r: r["pitch_ratio"])
     radius = sorted([r for r in at_d if same_ratio(r["pitch_ratio"], rp)],
                     key=lambda r: r["radius_ratio"])
+    only_stab = "tau" not in by_method
     for r in at_d:
         for q, what in (("d_omega_b", "Delta omega_b"), ("d_F_M", "Delta F_M")):
-            if r[q] is None:
+            if r[q] is None and not (only_stab and q == "d_F_M"):
                 res.missing.append(f"lambda/l = {r['pitch_ratio']}, r_h/l = "
                                    f"{r['radius_ratio']}: {what} not determined (omega_b / "
                                    "F_M missing in the group or its reference)")
@@ -277,12 +340,18 @@ def figure_8(data: ReportData, experiments: list[str], out_dir: Path, reference=
         res.missing.append(f"fewer than 2 pitch ratios at r_h/l = {rr} and D_bar = {d_bar}")
     if len(radius) < 2:
         res.missing.append(f"fewer than 2 radius ratios at lambda/l = {rp} and D_bar = {d_bar}")
-    res.table = rows
+    stab_pitch = sorted([r for r in stab_at_d if same_ratio(r["radius_ratio"], rr)],
+                        key=lambda r: r["pitch_ratio"])
+    stab_radius = sorted([r for r in stab_at_d if same_ratio(r["pitch_ratio"], rp)],
+                         key=lambda r: r["radius_ratio"])
+    res.table = rows + [r for m, rs in by_method.items() if m == "stability" and not only_stab
+                        for r in rs]
     res.summary = [{"lambda/l": r["pitch_ratio"], "r_h/l": r["radius_ratio"],
                     "D_bar": fmt_dbar(r["D_bar"]), "d_omega_b %": _pct(r["d_omega_b"]),
                     "sigma %": _pct(r["d_omega_b_sigma"]), "d_F_M %": _pct(r["d_F_M"]),
-                    "sigma_F %": _pct(r["d_F_M_sigma"])} for r in pitch + [
-                        r for r in radius if r not in pitch]]
+                    "sigma_F %": _pct(r["d_F_M_sigma"]), "method": r["method"]}
+                   for r in pitch + [r for r in radius if r not in pitch] + stab_pitch
+                   + [r for r in stab_radius if r not in stab_pitch]]
     if not (pitch or radius) or (res.missing and not partial):
         return res
     fig = new_figure(10.0, 8.0)
@@ -298,9 +367,17 @@ def figure_8(data: ReportData, experiments: list[str], out_dir: Path, reference=
             if pts:
                 _errorbar(ax, [r[xkey] for r in pts], [_pct(r[key]) for r in pts],
                           [_pct(r[key + "_sigma"]) for r in pts], fmt="o-",
-                          color="tab:blue" if i == 0 else "tab:red")
+                          color="tab:blue" if i == 0 else "tab:red",
+                          label="stability" if only_stab else "tau-fit")
+            over = [r for r in (stab_pitch if j == 0 else stab_radius) if r[key] is not None]
+            if over:
+                _errorbar(ax, [r[xkey] for r in over], [_pct(r[key]) for r in over],
+                          [_pct(r[key + "_sigma"]) for r in over], fmt="D--",
+                          color="tab:green", mfc="none", label="stability")
+            if over or (pts and only_stab):
+                ax.legend(fontsize=8)
             ax.axhline(0.0, color="0.6", lw=0.8)
             ax.set(xlabel=xlab, ylabel=ylab,
                    title=rf"({letter}{j + 1}) $\bar D = {d_bar:g}$, {fixed}")
-    _finish(fig, res, out_dir, "fig8", rows)
+    _finish(fig, res, out_dir, "fig8", res.table)
     return res
