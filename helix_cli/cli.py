@@ -549,6 +549,9 @@ def show(run_ref: str = typer.Argument(..., metavar="RUN", help="Run id or run_k
         out.print("provenance: not recorded (run planned by helix before schema 3)",
                   markup=False)
     res = repo.result(r.id)
+    if r.protocol_kind == "stability":
+        _show_stability(out, repo, r.id, res)
+        return
     if res is not None:
         t = Table(title="results")
         t.add_column("quantity")
@@ -568,6 +571,27 @@ def show(run_ref: str = typer.Argument(..., metavar="RUN", help="Run id or run_k
         out.print(f"t      0 .. {_g(a['t'][-1])} s (t_bar {_g(a['t_bar'][-1])})", markup=False)
     else:
         out.print("no samples", markup=False)
+
+
+def _show_stability(out, repo, run_id: int, res) -> None:
+    """`helix show` of a stability run: omega_b and its evaluated omegas (stability_results)."""
+    if res is not None and res.omega_bar_b_stability is not None:
+        out.print(f"omega_bar_b = {_g(res.omega_bar_b_stability, 6)} +- "
+                  f"{_g(res.omega_bar_b_stability_err, 3)} (omega_b = "
+                  f"{_g(res.omega_b_stability, 6)} rad/s; half the final Brent bracket)",
+                  markup=False)
+    ev = repo.stability_results(run_id)
+    t = Table(title=f"stability_results ({len(ev)} evaluated omegas)")
+    for c in ("omega_bar", "sigma_bar", "|mu_1|", "arg mu_1", "orbit residual", "products",
+              "wall s", "taken over"):
+        t.add_column(c)
+    import cmath
+    for e in ev:
+        mu = e.multipliers[0] if e.multipliers else None
+        _add(t, _g(e.omega_bar, 6), _g(e.sigma_bar, 4), _g(None if mu is None else abs(mu), 6),
+             _g(None if mu is None else cmath.phase(mu), 3), _g(e.orbit_residual, 2),
+             _g(e.products), _g(e.wall_seconds, 3), "yes" if e.reused else "")
+    out.print(t)
 
 
 # ------------------------------------------------------------------------- export

@@ -1,0 +1,80 @@
+"""`helix run` of a stability point with the REAL analysis (helix_cli.stability: period map,
+Newton-Krylov shooting, Arnoldi, Brent) on a small rod that loses stability in a narrow
+bracket: a thick (r0 = l/20), nearly straight rod (lambda/l = 4, r_h/l = 0.07), N = 8, with
+the spin drag (numerics.rotational_drag) that drives the twirling-whirling instability of
+WPG 2000, no gravity, coarse steps (dt = 0.15 s: 6-12 steps per period), a 3-period
+transient and two multipliers (tests/helix_stability_e2e.py). Not a validation of the
+threshold (tests/test_stability_twirl.py is); it checks that the runner stores what the
+analysis computes: one row per evaluated omega, a sign change of sigma around the stored root
+inside the final bracket, run_results and group_results, and that a rerun computes nothing.
+
+Marked slow: with today's period-map Floquet one omega costs ~30 s here (5 omegas, 176 s on
+the shared 2-core machine at load ~6); it should drop under 30 s with the fast analysis
+(stabfast), and then lose the mark."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+import helix_stability_e2e
+from helix_cli.cli import app
+from helix_cli.store.engine import make_engine
+from helix_cli.store.repository import Repository
+
+THICK = """name: thick
+rod:
+  young_modulus: 1.255e6
+  poisson_ratio: 0.5
+  density: 1273
+  cross_section_radius: 7.32e-3
+  axial_length: 0.1464
+  pitch_ratio: 4
+  radius_ratio: 0.07
+fluid: {viscosity: 270, density: 1240, gravity: 0}
+protocol:
+  kind: stability
+  omega_bar_range: {min: 150, max: 300}
+  target: 0.05
+numerics: {nodes: 8, dt: 0.15, rotational_drag: true}
+"""
+
+
+@pytest.mark.slow
+def test_real_stability_point_through_helix_run(write_exp, sqlite_url):
+    path = write_exp(THICK)
+    t0 = time.perf_counter()
+    r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url],
+                           obj={"stability": helix_stability_e2e.analyse})
+    wall = time.perf_counter() - t0
+    assert r.exit_code == 0, r.output
+    repo = Repository(make_engine(sqlite_url, create=False))
+    (run,) = repo.run_records("thick")
+    ev = repo.stability_results(run.id, with_mode=True)
+    res = repo.summaries([run.id])[run.id]
+    root, err = res.omega_bar_b_stability, res.omega_bar_b_stability_err
+    print(f"\nomega_bar_b = {root:.5g} +- {err:.2g} from {len(ev)} omegas in {wall:.1f} s: "
+          + ", ".join(f"{e.omega_bar:.5g}: {e.sigma_bar:+.3f}" for e in ev))
+    assert 150 < root < 300, f"root {root} outside the bracket"
+    # the final bracket: the closest stable omega below the root, unstable one above it
+    lo = max((e for e in ev if e.sigma_bar < 0), key=lambda e: e.omega_bar)
+    hi = min((e for e in ev if e.sigma_bar >= 0), key=lambda e: e.omega_bar)
+    assert lo.omega_bar < root <= hi.omega_bar, (lo.omega_bar, root, hi.omega_bar)
+    assert not any(lo.omega_bar < e.omega_bar < hi.omega_bar for e in ev), "bracket not final"
+    assert abs(err - 0.5 * (hi.omega_bar - lo.omega_bar)) < 1e-9 * root, (err, lo, hi)
+    assert err <= 0.05 * root, f"half-bracket {err} above the target 5 % of {root}"
+    for e in ev:
+        assert e.orbit_residual < 1e-6, f"orbit residual {e.orbit_residual} at {e.omega_bar}"
+        assert e.mode.shape == (8, 3) and abs(e.multipliers[0]) > 0
+        assert e.sigma == e.sigma_bar / run.scales.time or \
+            abs(e.sigma * run.scales.time - e.sigma_bar) < 1e-12 * abs(e.sigma_bar)
+    (g,) = repo.group_summaries("thick")
+    assert g.omega_b_method == "stability" and g.omega_bar_b == root, g
+    n = len(ev)
+    r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url],
+                           obj={"stability": helix_stability_e2e.analyse})
+    assert r.exit_code == 0 and "0 to do" in r.output, r.output
+    assert len(repo.stability_results(run.id)) == n
+    repo.engine.dispose()
