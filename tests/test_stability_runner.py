@@ -198,3 +198,23 @@ def test_two_processes_racing_compute_each_point_once(write_exp, db_url, tmp_pat
     assert len(done) == n_rows, f"{len(done)} evaluations by the two processes for {n_rows} " \
                                 "stored omegas: a point was computed twice"
     assert _count(db_url, "SELECT count(*) FROM runs") == 2, "more than one attempt per point"
+
+
+def test_force_recomputes_every_omega(write_exp, sqlite_url, tmp_path, monkeypatch):
+    """--force archives the completed point and computes it again from scratch: no row of the
+    completed attempt is taken over."""
+    path = write_exp(STAB_YAML)
+    r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url], obj=OBJ)
+    assert r.exit_code == 0, r.output
+    first = _count(sqlite_url, "SELECT count(*) FROM stability_results")
+    log = tmp_path / "omegas.log"
+    monkeypatch.setenv("HELIX_FAKE_STAB_LOG", str(log))
+    r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url, "--force"], obj=OBJ)
+    assert r.exit_code == 0, r.output
+    _check_stored(sqlite_url)
+    assert len(_log_omegas(log)) == first, f"{len(_log_omegas(log))} omegas computed by " \
+                                           f"--force, want all {first}"
+    assert _count(sqlite_url, "SELECT count(*) FROM stability_results s JOIN runs r ON "
+                              "s.run_id = r.id WHERE r.archived") == first, "archived rows lost"
+    assert _count(sqlite_url, "SELECT count(*) FROM stability_results WHERE "
+                              "computed_in_run_id <> run_id") == 0, "rows reused under --force"

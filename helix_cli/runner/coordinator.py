@@ -35,9 +35,6 @@ class Coordinator:
         self.repo, self.opts, self.experiment_id = repo, opts, experiment_id
         # the analysis of stability runs (runner.stability; None = point_omega_b)
         self.stability = stability
-        # run_key -> the smallest run id whose stability_results a new attempt takes over
-        # (0: every earlier attempt; the --force attempt: none before it)
-        self._reuse_since: dict[str, int] = {}
         self.log, self.progress, self.on_data = log, progress, on_data
         self.host, self.pid = hostname(), os.getpid()
         self.runs: dict[int, PlannedRun] = {}     # run id -> its plan
@@ -178,9 +175,7 @@ class Coordinator:
         job = None
         if p.plan.protocol_kind == "stability":
             from helix_cli.runner.stability import StabilityJob
-            since = self._reuse_since.setdefault(p.plan.run_key,
-                                                 p.run_id if p.action == "force" else 0)
-            known = self.repo.reuse_stability_results(p.run_id, since)
+            known = self.repo.reuse_stability_results(p.run_id)
             if known:
                 self.log(f"run {p.run_id} [{p.plan.label()}]: {len(known)} evaluated omega(s) "
                          "taken over from earlier attempts (not computed again)")

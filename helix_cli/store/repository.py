@@ -413,19 +413,20 @@ class Repository:
             rows = c.execute(select(t).where(t.c.run_id == run_id).order_by(t.c.omega))
             return [_stability_record(r._mapping, with_mode) for r in rows]
 
-    def reuse_stability_results(self, run_id: int, since_run_id: int = 0
-                                ) -> list[StabilityEvaluation]:
+    def reuse_stability_results(self, run_id: int) -> list[StabilityEvaluation]:
         """Take over into run `run_id` the stability_results of the other attempts of its
-        (experiment, run_key) with id >= since_run_id (an interrupted or failed attempt:
-        its evaluated omegas are not computed again), the newest attempt's row per omega,
-        keeping each row's computed_in_run_id and wall time. Returns every row the run then
-        has (without modes)."""
+        (experiment, run_key) made after its newest completed one (interrupted or failed
+        attempts of the current computation; a completed attempt, e.g. the one a --force
+        replaces, and everything before it are not taken): their evaluated omegas are not
+        computed again. The newest attempt's row per omega, keeping each row's
+        computed_in_run_id and wall time. Returns every row the run then has (no modes)."""
         t = StabilityResultRow.__table__
         with self.Session.begin() as s:
             run = s.get(Run, run_id)
-            others = list(s.scalars(select(Run.id).where(
-                Run.experiment_id == run.experiment_id, Run.run_key == run.run_key,
-                Run.id != run_id, Run.id >= since_run_id)))
+            mine = (Run.experiment_id == run.experiment_id, Run.run_key == run.run_key,
+                    Run.id != run_id)
+            done = s.scalar(select(func.max(Run.id)).where(*mine, Run.status == "completed"))
+            others = list(s.scalars(select(Run.id).where(*mine, Run.id > (done or 0))))
             have = set(s.scalars(select(t.c.omega).where(t.c.run_id == run_id)))
             best: dict[float, dict] = {}
             if others:
