@@ -16,7 +16,7 @@ from helix_cli.config.resolve import resolve_text
 from helix_cli.report import make_figure
 from helix_cli.runner import RunOptions, run_experiment
 from report_synth import num, populate, read_csv, rod_block
-from test_report_shifts import FIG7
+from test_report_shifts import FIG7, FIG8_PITCH, fig8_db  # noqa: F401 (fixture)
 
 DBARS = [0.143, 0.2, 0.273, 0.6, 1.5, None]
 STAB7 = "name: stability-fig7\n" + rod_block() + """
@@ -98,3 +98,25 @@ def test_report_method_bad_input_is_exit_2(both_db, db_url, tmp_path):
         assert "Traceback" not in r.output
     res = make_figure("S5", db_url, tmp_path, method="tau", quiet=True)
     assert res.status == 2 and "method" in res.missing[0], res.missing
+
+
+STAB8 = (FIG8_PITCH.replace("name: fig8", "name: stability-fig8")
+         .replace("protocol: {kind: buckling_time, omega_bars: OMEGAS, duration_bar: 1.0}",
+                  "protocol: {kind: stability, omega_bar_range: {min: 250, max: 450}, "
+                  "target: 1.0e-4}")
+         .replace("output: {sample_every_bar: 0.01}\n", "").replace("nodes: 24", "nodes: 12"))
+
+
+def test_figure_8_method_both(repo, db_url, tmp_path, fig8_db):
+    rep = run_experiment(resolve_text(STAB8), repo, RunOptions(), log=lambda m: None,
+                         stability=fake.analyse)
+    assert rep.exit_code == 0, [o.message for o in rep.outcomes]
+    res = make_figure("8", db_url, tmp_path, method="both", quiet=True)
+    assert res.status == 0, res.missing
+    rows = read_csv(tmp_path / "fig8.csv")
+    stab = [r for r in rows if r["method"] == "stability" and r["D_bar"] != ""]
+    assert sorted(float(r["pitch_ratio"]) for r in stab) == [0.2, 0.236, 0.3], stab
+    for r in stab:      # the fake's threshold does not depend on the pitch
+        assert abs(num(r["d_omega_b"]) - _want_shift(0.2)) < 3e-4, r
+    assert len([r for r in rows if r["method"] == "tau"]) == 10
+    assert (tmp_path / "fig8.png").stat().st_size > 0
