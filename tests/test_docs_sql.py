@@ -3,7 +3,8 @@ of docs/database.md) runs on SQLite and on PostgreSQL and gives the same rows on
 
 Both databases get the same experiments through the fake solver (tests/helix_fake_solver.py),
 named as the docs' examples ('fig5-representative', 'bt-demo' with a failing point, 'fig7'),
-so that every statement returns rows."""
+and stability points through the fake analysis (tests/helix_fake_stability.py,
+'stability-fig7'), so that every statement returns rows."""
 
 from __future__ import annotations
 
@@ -33,6 +34,9 @@ EXPERIMENTS = {
     .replace(CONSTANT, "kind: buckling_time\n  omega_bars: [300, 320, 340, 350, 370, 400]\n"
                        "  duration_bar: 0.5\n")
     + "sweep:\n  wall.distance_ratio: [0.273, null]\n",
+    "stability-fig7": BASE_YAML.replace("name: tiny", "name: stability-fig7")
+    .replace(CONSTANT, "kind: stability\n  omega_bar_range: {min: 250, max: 450}\n")
+    + "sweep:\n  wall.distance_ratio: [0.273, null]\n",
 }
 
 
@@ -55,18 +59,20 @@ STATEMENTS = documented_statements()
 
 def test_the_docs_have_the_statements_this_test_runs():
     where = [w for w, _ in STATEMENTS]
-    assert sum(w.startswith("database.md") for w in where) == 11, where
+    assert sum(w.startswith("database.md") for w in where) == 12, where
     assert {w.split("#")[0] for w in where} == {"database.md", "coupling-comparison.sql",
                                                 "snapshot-size.sql",
                                                 "steady-observables.sql"}, where
 
 
 def _populate(url: str, tmp_path, monkeypatch) -> None:
+    import helix_fake_stability
     from conftest import FAKE_OBJ
+    obj = dict(FAKE_OBJ, stability=helix_fake_stability.analyse)
     for name, body in EXPERIMENTS.items():
         path = tmp_path / f"{name}.yaml"
         path.write_text(body, encoding="utf-8")
-        r = CliRunner().invoke(app, ["run", str(path), "--db", url], obj=FAKE_OBJ)
+        r = CliRunner().invoke(app, ["run", str(path), "--db", url], obj=obj)
         assert r.exit_code == (1 if name == "bt-demo" else 0), (name, r.output)
     engine = make_engine(url)
     with engine.begin() as c:   # the one measured column: make it the same on both
