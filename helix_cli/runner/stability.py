@@ -101,6 +101,26 @@ def _point_omega_b_resumable(point, on_point, known: dict, **kwargs):
                                  search.uncertainty * unit, search)
 
 
+@dataclass(frozen=True)
+class KnownPoint:
+    """An evaluated omega taken over from an earlier attempt, as the search's `known` gets it:
+    omega [rad/s], growth_rate sigma [1/s], the multipliers (complex, by modulus) and
+    `evaluations` as a dict like a StabilityPoint's (search.CriticalSearch.evaluations sums
+    it). It carries no orbit state: a search must not warm-start from it."""
+
+    omega: float
+    growth_rate: float
+    multipliers: tuple = ()
+    evaluations: dict = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, rec) -> "KnownPoint":
+        n = getattr(rec, "evaluations", None)
+        return cls(float(rec.omega), float(rec.growth_rate),
+                   tuple(getattr(rec, "multipliers", ()) or ()),
+                   {"stored": int(n)} if isinstance(n, int) else dict(n or {}))
+
+
 def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:
     """Run the job's analysis; emit(row) (a stability_results row, store/repository.py
     stability_row) after each newly evaluated omega, with its wall time. Returns the result:
@@ -118,7 +138,7 @@ def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> di
         state["t"], state["new"] = now, state["new"] + 1
         emit(row)
 
-    known = {k.omega: k for k in job.known}
+    known = {float(k.omega): KnownPoint.of(k) for k in job.known}
     res = analyse(job.point, on_point=on_point, known=known, **job.kwargs)
     search = res.search
     return {"omega_b": float(res.omega_b), "omega_b_err": float(res.omega_b_err),
