@@ -139,7 +139,7 @@ def test_registry(repo, db_url, tmp_path, capsys):
     options helix report passes (--experiment, --partial, --reference)."""
     from helix_cli.report import FIGURE_IDS, FIGURES
     assert FIGURE_IDS == tuple(FIGURES) == ("2", "3", "5", "6", "7", "8", "S1", "S2", "S3",
-                                            "S4", "S5", "postbuckling")
+                                            "S4", "S5", "postbuckling", "stability")
     assert FIGURES["8"].experiments == ("fig8", "fig8-radius") and FIGURES["2"][1] == ()
     populate(repo, CONST.replace("name: const", "name: fig5"))
     res = make_figure("5", db_url, tmp_path)
