@@ -119,6 +119,10 @@ def test_every_protocol_and_figure_with_rss(repo, db_url, tmp_path, no_rendering
             assert res.status == 1 and any("D_bar = 0.2" in m for m in res.missing), \
                 f"figure 8 without its sweep: status {res.status}, missing {res.missing}"
             continue
+        if fid == "stability":  # needs protocol.kind: stability points, not run here
+            assert res.status == 1 and any("stability runs" in m for m in res.missing), \
+                f"stability without such points: status {res.status}, missing {res.missing}"
+            continue
         if fid == "postbuckling":  # needs a run long after buckling, not run here
             assert res.status == 1 and any("after-buckling" in m for m in res.missing), \
                 f"postbuckling without such a run: status {res.status}, missing {res.missing}"

@@ -1,5 +1,6 @@
 """The `stability` protocol kind (issue 12): schema -> typed protocol, its errors, and that a
-stability point has no simulation runs (its omega_b comes from helix_cli.stability)."""
+stability point is one run keyed by its bracket and target (run by helix_cli.runner.stability;
+tests/test_stability_runner.py)."""
 
 from __future__ import annotations
 
