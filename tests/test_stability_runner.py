@@ -218,3 +218,18 @@ def test_force_recomputes_every_omega(write_exp, sqlite_url, tmp_path, monkeypat
                               "s.run_id = r.id WHERE r.archived") == first, "archived rows lost"
     assert _count(sqlite_url, "SELECT count(*) FROM stability_results WHERE "
                               "computed_in_run_id <> run_id") == 0, "rows reused under --force"
+
+
+def test_stability_points_on_dask(tmp_path):
+    """--dask-scheduler: the rows travel with the result (no data channel) and land the same."""
+    distributed = pytest.importorskip("distributed")
+    from helix_cli.config.resolve import resolve_text
+    from helix_cli.runner import RunOptions, run_experiment
+    url = f"sqlite:///{tmp_path}/d.sqlite"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        rep = run_experiment(resolve_text(STAB_YAML), Repository(make_engine(url)),
+                             RunOptions(dask_scheduler=cluster.scheduler_address),
+                             log=lambda m: None, stability=fake.analyse)
+    assert rep.exit_code == 0, [o.message for o in rep.outcomes]
+    _check_stored(url)
