@@ -225,6 +225,17 @@ class Database:
                 for s in recs for i, (p, f) in enumerate(zip(s.positions, s.fluid_force))]
         return _frame(rows)
 
+    def stability_results(self, run: int | str | RunRecord, frame: bool = False,
+                          mode: bool = False):
+        """The evaluated omegas of a `protocol.kind: stability` run (table stability_results),
+        by omega: [StabilityEvaluation] (mode=True: with the complex (N, 3) leading mode), or
+        a DataFrame of the scalar columns (multipliers as complex tuples)."""
+        recs = self.repo.stability_results(self._run_id(run), with_mode=mode)
+        if not frame:
+            return recs
+        return _frame([{f.name: getattr(e, f.name) for f in fields(e) if f.name != "mode"}
+                       for e in recs])
+
     def groups(self, experiment: str | None = None, refresh: bool = False,
                frame: bool = False):
         """Per-group omega_b, C_tau, F_M (table group_results): [GroupSummary] or a
@@ -244,13 +255,16 @@ class Database:
                        for g in recs])
 
     def figure(self, figure_id: str, out_dir: str | Path, experiments: list[str] | None = None,
-               partial: bool = False, reference: str | None = None):
-        """Make figure `figure_id` of the paper (helix report --figure) into out_dir.
+               partial: bool = False, reference: str | None = None,
+               method: str | None = None):
+        """Make figure `figure_id` of the paper (helix report --figure) into out_dir;
+        method: Figs. 7 and 8, 'tau' | 'stability' | 'both' (helix report --method).
         Returns helix_cli.report.common.ReportResult: status 0 = complete, 1 = runs
         missing (see .missing), 2 = bad input; .paths the files written, .summary rows."""
         from helix_cli.report import make_figure
         return make_figure(figure_id, self.url, Path(out_dir), reference,
-                           experiments=experiments, partial=partial, quiet=True)
+                           experiments=experiments, partial=partial, quiet=True,
+                           method=method)
 
 
 def open_database(db: str | Path | None = None) -> Database:
