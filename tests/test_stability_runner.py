@@ -233,3 +233,26 @@ def test_stability_points_on_dask(tmp_path):
                              log=lambda m: None, stability=fake.analyse)
     assert rep.exit_code == 0, [o.message for o in rep.outcomes]
     _check_stored(url)
+
+
+def test_sigterm_marks_the_point_interrupted_and_the_rerun_resumes(write_exp, db_url,
+                                                                  tmp_path):
+    path = write_exp(STAB_YAML)
+    env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.2")
+    proc = subprocess.Popen(patched("run", path, "--db", db_url), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while _count(db_url, "SELECT count(*) FROM stability_results") < 2:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
+        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, (proc.returncode, err.decode()[-3000:])
+    status = _rows(db_url, "SELECT status FROM runs ORDER BY id")
+    assert ("interrupted",) in status and ("running",) not in status, status
+    r = subprocess.run(patched("run", path, "--db", db_url), env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0 and "taken over from earlier attempts" in r.stderr, \
+        r.stdout + r.stderr[-3000:]
+    _check_stored(db_url)
