@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import Callable, Iterable
 
 from helix_cli.analysis.grouping import group_key, group_runs
+from helix_cli.analysis.richardson import refinement_level, refresh_richardson
 from helix_cli.analysis.run_summary import summarize_record
 from helix_cli.analysis.shifts import GroupAnalysis, summarize_groups
 from helix_cli.analysis.stability import STABILITY_METHOD, stability_group_rows
@@ -110,6 +111,8 @@ def refresh_groups(repo, experiment: str) -> list[GroupSummary]:
         raise KeyError(f"no experiment named {experiment!r}")
     runs = [r for r in repo.run_records(experiment) if r.completed]
     summaries = ensure_summaries(repo, runs)
+    refresh_richardson(repo, experiment)
+    runs = [r for r in runs if not refinement_level(r)]  # numerics.richardson's finer levels
     stab = [r for r in runs if method_kind(r) == STABILITY_METHOD]
     records = [analysis_record(r, summaries.get(r.id)) for r in runs
                if method_kind(r) != STABILITY_METHOD]
@@ -142,7 +145,8 @@ def stale_groups(stored: list[GroupSummary], runs: Iterable[RunRecord]) -> list[
     when they do): a group without a row, a row without runs, other run ids."""
     now = {k + (method_kind(v[0]),): sorted(r.id for r in v)
            for kind in ("tau", STABILITY_METHOD)
-           for k, v in group_runs(r for r in runs if r.completed
+           for k, v in group_runs(r for r in runs
+                                  if r.completed and not refinement_level(r)
                                   and method_kind(r) == kind).items()}
     have: dict[tuple, list] = {}
     for g in stored:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from helix_cli.physics.params import (COUPLINGS, DEFAULT_RSS_BLOB_RATIO, FORCE_BASES,  # noqa: F401
                                       HYDRODYNAMICS)
@@ -190,6 +190,31 @@ Protocol = Annotated[
 ]
 
 
+# numerics.richardson: the default edge-count ratio between levels and number of levels. Three
+# levels because no one order holds for every observable (measured p from 0.8 to 3.6 at N =
+# 100-400; docs/validation.md "Convergence in N and dt"): the order is observed per
+# observable. Levels 100, 141, 199 cost about 1 + 1.7 + 2.6 = 5.3 runs of N = 100.
+RICHARDSON_RATIO = 2.0 ** 0.5
+RICHARDSON_LEVELS = 3
+
+
+class RichardsonConfig(_Strict):
+    """Converged steady observables by Richardson extrapolation in N (docs/analysis.md
+    "Converged observables"): the point runs at N, r N (and r^2 N with levels: 3)."""
+
+    levels: Literal[2, 3] = Field(
+        RICHARDSON_LEVELS,
+        description="runs per point: 3 (the order p observed per observable) or 2 (p = "
+                    "`order` assumed; cheaper, not checked)")
+    ratio: float = Field(
+        RICHARDSON_RATIO, gt=1.1, le=4,
+        description="edge-count ratio r between consecutive levels: (N' - 1) = r (N - 1)")
+    order: float = Field(
+        2.0, ge=0.5, le=4,
+        description="order p assumed with 2 levels (and with 3 that show none, flagged "
+                    "not_asymptotic)")
+
+
 class NumericsConfig(_Strict):
     """Discretisation and solver choices (-> helix_cli.physics.params.NumericsParams)."""
 
@@ -236,6 +261,20 @@ class NumericsConfig(_Strict):
         description="hydrodynamics 'lsbt' with a wall: Blake's images evaluated at heights "
                     "max(h, lsbt_image_floor * r0); 0 = off (the paper), 2 keeps LSBT "
                     "well-posed down to contact (docs/model.md)")
+    richardson: RichardsonConfig | None = Field(
+        None, description="constant protocol: also run the point at finer N (separate runs) "
+                           "and store the Richardson estimate of every steady observable and "
+                           "its discretization error in run_results.extra['richardson']; "
+                           "true = {levels: 3, ratio: 2 ** 0.5, order: 2}; false or null = "
+                           "off. Not part of any run_key")
+
+    @field_validator("richardson", mode="before")
+    @classmethod
+    def _richardson_switch(cls, v):
+        """`true` = the default settings, `false` = off (one type for the error messages)."""
+        if v is True:
+            return {}
+        return None if v is False else v
     rss_form: Literal["points", "segments"] = Field(
         "points",
         description="hydrodynamics 'rss': 'points' (regularized Stokeslets at the nodes) or "
