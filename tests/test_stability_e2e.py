@@ -61,12 +61,14 @@ def test_real_stability_point_through_helix_run(write_exp, sqlite_url):
     # the final bracket: the closest stable omega below the root, unstable one above it
     lo = max((e for e in ev if e.sigma_bar < 0), key=lambda e: e.omega_bar)
     hi = min((e for e in ev if e.sigma_bar >= 0), key=lambda e: e.omega_bar)
-    assert lo.omega_bar < root <= hi.omega_bar, (lo.omega_bar, root, hi.omega_bar)
+    # Brent returns its last iterate, an evaluated omega on either side
+    assert lo.omega_bar <= root <= hi.omega_bar, (lo.omega_bar, root, hi.omega_bar)
     assert not any(lo.omega_bar < e.omega_bar < hi.omega_bar for e in ev), "bracket not final"
     assert abs(err - 0.5 * (hi.omega_bar - lo.omega_bar)) < 1e-9 * root, (err, lo, hi)
     assert err <= 0.05 * root, f"half-bracket {err} above the target 5 % of {root}"
     for e in ev:
-        assert e.orbit_residual < 1e-6, f"orbit residual {e.orbit_residual} at {e.omega_bar}"
+        assert e.orbit_converged and e.orbit_residual < 1e-6, \
+            f"orbit residual {e.orbit_residual} at {e.omega_bar} (converged {e.orbit_converged})"
         assert e.mode.shape == (8, 3) and abs(e.multipliers[0]) > 0
         assert e.sigma == e.sigma_bar / run.scales.time or \
             abs(e.sigma * run.scales.time - e.sigma_bar) < 1e-12 * abs(e.sigma_bar)

@@ -256,3 +256,19 @@ def test_sigterm_marks_the_point_interrupted_and_the_rerun_resumes(write_exp, db
     assert r.returncode == 0 and "taken over from earlier attempts" in r.stderr, \
         r.stdout + r.stderr[-3000:]
     _check_stored(db_url)
+
+
+def test_group_row_flags_an_unconverged_orbit():
+    from types import SimpleNamespace as NS
+
+    from helix_cli.analysis.stability import stability_group_rows
+    run = NS(id=7, pitch_ratio=0.236, radius_ratio=0.0542, wall_distance_ratio=None)
+    summary = NS(omega_b_stability=1.6, omega_b_stability_err=0.01,
+                 omega_bar_b_stability=330.0, omega_bar_b_stability_err=2.0)
+    evals = [NS(omega_bar=300.0, orbit_converged=True, orbit_residual=1e-11),
+             NS(omega_bar=450.0, orbit_converged=False, orbit_residual=0.22)]
+    (row,) = stability_group_rows([run], {7: summary}, {7: evals})
+    assert row["omega_b_method"] == "stability" and row["omega_bar_b"] == 330.0, row
+    assert row["omega_b_sigma"] == pytest.approx(0.01 / 1.96), row["omega_b_sigma"]
+    assert any("not converged at omega_bar = 450" in f for f in row["flags"]), row["flags"]
+    assert not any("omega_bar = 300" in f for f in row["flags"]), row["flags"]

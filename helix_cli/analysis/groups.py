@@ -117,8 +117,9 @@ def refresh_groups(repo, experiment: str) -> list[GroupSummary]:
     records = [analysis_record(r, summaries.get(r.id)) for r in runs
                if method_kind(r) != STABILITY_METHOD]
     groups = summarize_groups(records) if records else []
+    evals = {r.id: repo.stability_results(r.id) for r in stab}
     repo.replace_group_results(experiment, [group_row(g) for g in groups]
-                               + stability_group_rows(stab, summaries))
+                               + stability_group_rows(stab, summaries, evals))
     return repo.group_summaries(experiment)
 
 

@@ -34,10 +34,11 @@ def stability_run_summary(result: dict, buckling_threshold: float,
             "omega_bar_b_stability_err": float(result["omega_bar_b_err"])}
 
 
-def stability_group_rows(runs: Iterable[RunRecord],
-                         summaries: dict[int, RunSummary]) -> list[dict]:
+def stability_group_rows(runs: Iterable[RunRecord], summaries: dict[int, RunSummary],
+                         evaluations: dict[int, list] | None = None) -> list[dict]:
     """One group_results row (columns as analysis.groups.group_row) per completed stability
-    run, in the order given."""
+    run, in the order given. evaluations: {run id: [StabilityEvaluation]}; an evaluated
+    omega whose periodic orbit was not converged (its sigma is doubtful) is flagged."""
     rows = []
     for r in runs:
         s = summaries.get(r.id)
@@ -47,6 +48,12 @@ def stability_group_rows(runs: Iterable[RunRecord],
                  "constant or buckling_time runs)"]
         if wb is None:
             flags.insert(0, "omega_b not determined: the run has no stored stability result")
+        bad = [e for e in (evaluations or {}).get(r.id, []) if e.orbit_converged is False]
+        if bad:
+            flags.insert(0, f"periodic orbit not converged at omega_bar = "
+                            + ", ".join(f"{e.omega_bar:.5g} (residual {e.orbit_residual:.2g})"
+                                        for e in bad)
+                            + ": sigma there is doubtful (stability_results.orbit_converged)")
         rows.append(dict(
             pitch_ratio=r.pitch_ratio, radius_ratio=r.radius_ratio,
             wall_distance_ratio=r.wall_distance_ratio, n_runs=1, run_ids=[int(r.id)],
