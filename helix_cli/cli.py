@@ -252,6 +252,9 @@ def run(ctx: typer.Context,
     # A caller of the app may inject another solver: app(args, obj={"solver": fn});
     # None = helix_cli.driver.simulate (chosen by run_experiment).
     solver = ctx.obj.get("solver") if isinstance(ctx.obj, dict) else None
+    # ... and another analysis of stability points: obj={"stability": fn} (None =
+    # helix_cli.runner.stability.point_omega_b)
+    stability = ctx.obj.get("stability") if isinstance(ctx.obj, dict) else None
     if workers < 1:
         raise _fail(f"--workers = {workers}: must be >= 1", 2)
     if max_points is not None and max_points < 1:
@@ -333,7 +336,7 @@ def run(ctx: typer.Context,
         if batch:
             batch.start()
         report = run_experiment(exp, repo, opts, log=log, progress=progress, on_plan=on_plan,
-                                on_data=on_data, solver=solver)
+                                on_data=on_data, solver=solver, stability=stability)
     except RuntimeError as exc:
         raise _fail(str(exc), 1)
     finally:
@@ -611,6 +614,9 @@ def show(run_ref: str = typer.Argument(..., metavar="RUN", help="Run id or run_k
         out.print("provenance: not recorded (run planned by helix before schema 3)",
                   markup=False)
     res = repo.result(r.id)
+    if r.protocol_kind == "stability":
+        _show_stability(out, repo, r.id, res)
+        return
     if res is not None:
         t = Table(title="results")
         t.add_column("quantity")
@@ -630,6 +636,27 @@ def show(run_ref: str = typer.Argument(..., metavar="RUN", help="Run id or run_k
         out.print(f"t      0 .. {_g(a['t'][-1])} s (t_bar {_g(a['t_bar'][-1])})", markup=False)
     else:
         out.print("no samples", markup=False)
+
+
+def _show_stability(out, repo, run_id: int, res) -> None:
+    """`helix show` of a stability run: omega_b and its evaluated omegas (stability_results)."""
+    if res is not None and res.omega_bar_b_stability is not None:
+        out.print(f"omega_bar_b = {_g(res.omega_bar_b_stability, 6)} +- "
+                  f"{_g(res.omega_bar_b_stability_err, 3)} (omega_b = "
+                  f"{_g(res.omega_b_stability, 6)} rad/s; half the final Brent bracket)",
+                  markup=False)
+    ev = repo.stability_results(run_id)
+    t = Table(title=f"stability_results ({len(ev)} evaluated omegas)")
+    for c in ("omega_bar", "sigma_bar", "|mu_1|", "arg mu_1", "orbit residual", "products",
+              "wall s", "taken over"):
+        t.add_column(c)
+    import cmath
+    for e in ev:
+        mu = e.multipliers[0] if e.multipliers else None
+        _add(t, _g(e.omega_bar, 6), _g(e.sigma_bar, 4), _g(None if mu is None else abs(mu), 6),
+             _g(None if mu is None else cmath.phase(mu), 3), _g(e.orbit_residual, 2),
+             _g(e.products), _g(e.wall_seconds, 3), "yes" if e.reused else "")
+    out.print(t)
 
 
 # ------------------------------------------------------------------------- export
@@ -688,13 +715,23 @@ def report(figure: str = typer.Option(..., "--figure", help="Figure id of the pa
                "defaults (repeatable), e.g. --experiment wall-shifts."),
            partial: bool = typer.Option(
                False, "--partial", help="Draw what the database holds even when runs are "
-               "missing (the exit code stays 1).")):
+               "missing (the exit code stays 1)."),
+           method: Optional[str] = typer.Option(
+               None, "--method", help="Figs. 7 and 8: omega_b of the tau-fit, of the "
+               "stability analysis, or both overlaid: tau | stability | both (default: tau "
+               "when present, else stability).")):
     """Make a figure of the paper from the database (never reruns a simulation)."""
-    from helix_cli.report import FIGURE_IDS, FIGURES, make_figure, normalize_id
+    from helix_cli.report import FIGURE_IDS, FIGURES, METHOD_FIGURES, make_figure, normalize_id
+    from helix_cli.report.wall_shifts import METHODS
     from helix_cli.store.engine import sqlite_path
     fid = normalize_id(figure)
     if fid not in FIGURES:
         raise _fail(f"--figure {figure!r}: allowed {', '.join(FIGURE_IDS)}", 2)
+    if method is not None and method not in METHODS:
+        raise _fail(f"--method {method!r}: allowed {', '.join(METHODS)}", 2)
+    if method is not None and fid not in METHOD_FIGURES:
+        raise _fail(f"--method {method!r}: only figures {', '.join(METHOD_FIGURES)} take it, "
+                    f"not --figure {figure}", 2)
     if reference is not None:
         from helix_cli.report.wall_shifts import parse_reference
         try:
@@ -713,7 +750,7 @@ def report(figure: str = typer.Option(..., "--figure", help="Figure id of the pa
     try:
         res = make_figure(fid, _db_url(db), out, reference,
                           experiments=list(experiment) if experiment else None,
-                          partial=partial)
+                          partial=partial, method=method)
     except OSError as exc:  # the folder was checked above: a full disk, a file in the way
         raise _fail(f"--out {out}: cannot write Fig. {fid}: {exc.strerror or exc}"
                     + (f" ({exc.filename})" if exc.filename else ""),
@@ -772,7 +809,12 @@ def validate(experiment: Path = typer.Argument(..., help="Experiment file (YAML)
         row("omegas", "omega", ", ".join(_g(x) for x in pr["omegas"]), "rad/s",
             ", ".join(_g(x) for x in pr["omega_bars"]))
         row("buckling threshold", "h_bar", pr["threshold"], "", "")
-    row("duration", "t", pr["duration"], "s", pr["duration_bar"])
+    if pr["kind"] == "stability":
+        row("bracket of omega_b", "omega", " .. ".join(_g(x) for x in pr["omega_range"]),
+            "rad/s", " .. ".join(_g(x) for x in pr["omega_bar_range"]))
+        row("relative precision", "target", pr["target"], "", "")
+    else:
+        row("duration", "t", pr["duration"], "s", pr["duration_bar"])
     row("Reynolds number", "Re", pr.get("reynolds_max"), "", "")
     nodes = num["nodes"]
     row("nodes", "N", f"{num['n_nodes_estimate']}" + (" (auto: paper's rule)"
