@@ -48,14 +48,39 @@ def growth_rate(build: Callable, omega: float, transient_periods: int = 10, k: i
     return analyse(build(omega), transient_periods=transient_periods, k=k, eps=eps, ncv=ncv)
 
 
+def _lookup(known: dict, omega: float):
+    """The StabilityPoint of `known` at omega (relative match 1e-12: floats that went through a
+    database round trip), or None."""
+    if omega in known:
+        return known[omega]
+    for w, p in known.items():
+        if abs(w - omega) <= 1e-12 * max(abs(w), abs(omega)):
+            return p
+    return None
+
+
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
-                   **kwargs) -> CriticalSearch:
+                   on_point: Callable[[StabilityPoint], None] | None = None,
+                   known: dict | None = None, **kwargs) -> CriticalSearch:
     """omega_b in [lo, hi] [rad/s] to the relative precision rtol; kwargs go to growth_rate.
-    lo < hi. Raises BracketError when sigma(lo) and sigma(hi) have the same sign."""
+    lo < hi. Raises BracketError when sigma(lo) and sigma(hi) have the same sign.
+
+    on_point: called with each NEWLY evaluated StabilityPoint right after its evaluation (e.g.
+        to store it); not called for points taken from `known`.
+    known: {omega [rad/s]: StabilityPoint} already evaluated (e.g. by an interrupted search);
+        an omega the search asks for that is in `known` (relative match 1e-12) is not
+        evaluated again. Brent's iterates are a deterministic function of the sigmas, so a
+        resumed search asks for the same omegas and reaches the same result. Known points
+        the search uses appear in `points` in the order the search used them."""
     points: list[StabilityPoint] = []
+    known = dict(known or {})
 
     def sigma(omega: float) -> float:
-        p = growth_rate(build, omega, **kwargs)
+        p = _lookup(known, omega)
+        if p is None:
+            p = growth_rate(build, omega, **kwargs)
+            if on_point is not None:
+                on_point(p)
         points.append(p)
         return p.growth_rate
 

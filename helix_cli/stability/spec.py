@@ -89,15 +89,19 @@ class StabilityResult:
     search: CriticalSearch
 
 
-def point_omega_b(point, **kwargs) -> StabilityResult:
+def point_omega_b(point, on_point=None, known=None, **kwargs) -> StabilityResult:
     """omega_b of a resolved point whose protocol is kind 'stability' (its bracket and target);
-    kwargs go to search.growth_rate (transient_periods, k, eps, ncv)."""
+    kwargs go to search.growth_rate (transient_periods, k, eps, ncv).
+
+    on_point: callable(StabilityPoint), called after each newly evaluated omega (to store it);
+    known: {omega [rad/s]: StabilityPoint} evaluated before (resume): those omegas are not
+    evaluated again and on_point is not called for them (search.critical_omega)."""
     p = point.protocol
     if getattr(p, "kind", None) != "stability":
         raise ValueError(f"point_omega_b needs a protocol of kind 'stability', got {p.kind!r}")
     spec = point_spec(point)
     search = critical_omega(lambda w: spec_period_map(spec, w), p.omega_lo, p.omega_hi,
-                            rtol=p.target, **kwargs)
+                            rtol=p.target, on_point=on_point, known=known, **kwargs)
     unit = time_scale(spec)
     return StabilityResult(search.omega_b, search.uncertainty, search.omega_b * unit,
                            search.uncertainty * unit, search)
