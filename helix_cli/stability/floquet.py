@@ -23,9 +23,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import NoConvergence, newton_krylov
-from scipy.sparse.linalg import LinearOperator, eigs
+from scipy.sparse.linalg import LinearOperator, eigs, gmres
 
 DEFAULT_EPS = 1e-6
+TANGENT_EPS = 1e-7          # tangent.py: the pinned products' noise is ~1e-13 (step rule sqrt)
+PRODUCTS = ("auto", "fd", "tangent")
+
+
+def _use_tangent(pmap, products: str) -> bool:
+    """Whether the products go through pmap.jvp (tangent.TangentPeriodMap)."""
+    if products not in PRODUCTS:
+        raise ValueError(f"products must be one of {PRODUCTS}, got {products!r}")
+    has = hasattr(pmap, "jvp")
+    if products == "tangent" and not has:
+        raise ValueError("products='tangent' needs a TangentPeriodMap (stability/tangent.py)")
+    return has and products != "fd"
 
 
 @dataclass(frozen=True)
@@ -38,6 +50,7 @@ class Orbit:
     residual: float
     evaluations: int
     converged: bool
+    products: int = 0            # Jacobian products (tangent shooting; 0 for newton_krylov)
 
 
 @dataclass(frozen=True)
@@ -67,12 +80,18 @@ class Multipliers:
 
 
 def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
-                 eps: float = DEFAULT_EPS) -> Orbit:
-    """Newton-Krylov shooting on F(z) = P(z) - z = 0 from z0 (scipy.optimize.newton_krylov,
-    LGMRES inner solves, Jacobian products by finite differences of relative step eps).
+                 eps: float | None = None, products: str = "auto") -> Orbit:
+    """Newton-Krylov shooting on F(z) = P(z) - z = 0 from z0.
 
+    products 'fd' (or a plain PeriodMap): scipy.optimize.newton_krylov, LGMRES inner solves,
+    Jacobian products by finite differences of relative step eps (default DEFAULT_EPS);
+    'tangent'/'auto' with a TangentPeriodMap: Newton with GMRES on (J - I) dz = -F using the
+    map's pinned products (`_refine_tangent`, step eps default TANGENT_EPS).
     tol: max |F| in scaled state units. Returns the best point found; `converged` False if the
     shooting stopped above tol (e.g. an orbit so weakly stable that GMRES stalls)."""
+    if _use_tangent(pmap, products):
+        return _refine_tangent(pmap, z0, tol, max_newton, TANGENT_EPS if eps is None else eps)
+    eps = DEFAULT_EPS if eps is None else eps
     start = pmap.evaluations
     image0 = pmap(z0)
     res0 = float(np.max(np.abs(image0 - z0)))
@@ -94,14 +113,69 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
                  converged and res < 10 * tol)
 
 
+def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: float) -> Orbit:
+    """Newton shooting with the tangent products: (J - I) dz = -(P(z) - z) by GMRES (relative
+    tolerance 1e-3 against |F|, or what brings |F| to tol/10), full steps, halved while the
+    residual grows (at most 4 halvings)."""
+    start, p0 = pmap.evaluations, pmap.products
+    n = z0.size
+    z = np.array(z0, dtype=float)
+    image = pmap(z, record=True)
+    res = float(np.max(np.abs(image - z)))
+    best = (z, image, res)
+    for _ in range(max_newton):
+        if res < tol:
+            break
+        f = image - z
+        op = LinearOperator((n, n), matvec=lambda d: pmap.jvp(d, eps) - np.ravel(d),
+                            dtype=float)
+        norm = float(np.linalg.norm(f))
+        rtol = max(1e-6, min(1e-3, 0.1 * tol * np.sqrt(n) / norm))
+        dz, _ = gmres(op, -f, rtol=rtol, atol=0.0, restart=60, maxiter=3)
+        lam, improved = 1.0, False
+        for _ in range(5):
+            z_new = z + lam * dz
+            image_new = pmap(z_new, record=True)
+            res_new = float(np.max(np.abs(image_new - z_new)))
+            if res_new < res:
+                improved = True
+                break
+            lam *= 0.5
+        if not improved:
+            break
+        z, image, res = z_new, image_new, res_new
+        best = (z, image, res)
+    z, image, res = best
+    if pmap.trajectory is None or not np.array_equal(pmap.trajectory.z, z):
+        image = pmap(z, record=True)
+    return Orbit(z, image, res, pmap.evaluations - start, res < 10 * tol,
+                 pmap.products - p0)
+
+
 def leading_multipliers(pmap, orbit: Orbit, k: int = 6, ncv: int | None = None,
-                        eps: float = DEFAULT_EPS, central: bool = False, tol: float = 1e-7,
-                        seed: int = 0) -> Multipliers:
+                        eps: float | None = None, central: bool = False, tol: float = 1e-7,
+                        seed: int = 0, products: str = "auto") -> Multipliers:
     """The k Floquet multipliers of largest modulus at the orbit (module doc for the products).
 
-    ncv: Arnoldi basis size (default max(2k + 1, 30)); tol: ARPACK's relative tolerance."""
+    ncv: Arnoldi basis size (default max(2k + 1, 30)); tol: ARPACK's relative tolerance.
+    products: 'fd' (differences of the full map, step eps default DEFAULT_EPS, `central`),
+    'tangent' or 'auto' with a TangentPeriodMap (its pinned products, eps default
+    TANGENT_EPS; `central` ignored). Multipliers.products counts the products either way."""
     z, base = orbit.z, orbit.image
     n = z.size
+    ncv = max(2 * k + 1, 30) if ncv is None else ncv
+    v0 = np.random.default_rng(seed).standard_normal(n)
+    if _use_tangent(pmap, products):
+        eps = TANGENT_EPS if eps is None else eps
+        pmap.ensure_trajectory(z)
+        p0 = pmap.products
+        op = LinearOperator((n, n), matvec=lambda d: pmap.jvp(d, eps), dtype=float)
+        vals, vecs = eigs(op, k=k, which="LM", ncv=min(ncv, n - 1), tol=tol, v0=v0,
+                          maxiter=50 * n)
+        order = np.argsort(-np.abs(vals))
+        return Multipliers(vals[order], vecs[:, order], pmap.products - p0,
+                           pmap.period * pmap.periods, eps)
+    eps = DEFAULT_EPS if eps is None else eps
     scale = eps * np.sqrt(n)
     start = pmap.evaluations
 
@@ -116,8 +190,6 @@ def leading_multipliers(pmap, orbit: Orbit, k: int = 6, ncv: int | None = None,
         return (pmap(z + step * d) - base) / step
 
     op = LinearOperator((n, n), matvec=product, dtype=float)
-    v0 = np.random.default_rng(seed).standard_normal(n)
-    ncv = max(2 * k + 1, 30) if ncv is None else ncv
     vals, vecs = eigs(op, k=k, which="LM", ncv=min(ncv, n - 1), tol=tol, v0=v0,
                       maxiter=50 * n)
     order = np.argsort(-np.abs(vals))
@@ -128,25 +200,64 @@ def leading_multipliers(pmap, orbit: Orbit, k: int = 6, ncv: int | None = None,
 @dataclass
 class StabilityPoint:
     """One evaluated omega: the growth rate sigma [1/s], the multipliers, the orbit residual,
-    and the work (period-map evaluations in the transient, the shooting and Arnoldi)."""
+    and the work (period-map evaluations in the transient, the shooting and Arnoldi; with the
+    tangent products also the products spent on the shooting). `seed`: the orbit's lab state
+    at clamp phase 0 (q, v, FrameState copies, omega), from which a neighbouring omega starts
+    (`warm_start`); None when not kept (e.g. a point read back from a database)."""
 
     omega: float
     multipliers: Multipliers
     orbit: Orbit
     transient_periods: int
     evaluations: dict = field(default_factory=dict)
+    seed: tuple | None = None
+    seconds: float = float("nan")
 
     @property
     def growth_rate(self) -> float:
         return self.multipliers.growth_rate
 
 
-def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float = DEFAULT_EPS,
-            orbit_tol: float = 1e-9, ncv: int | None = None) -> StabilityPoint:
+def warm_start(pmap, seed: tuple) -> None:
+    """Put a neighbouring omega's orbit state on the map's rod: positions, angles and frames
+    as they are, velocities scaled by omega / omega_seed (a state turning with the clamp has
+    rates proportional to omega); the map's chart becomes that state."""
+    q, v, frames, omega = seed
+    rod = pmap.rod
+    rod.frames = frames.copy()
+    rod.set_state(q.copy(), v * (pmap.omega / omega))
+    pmap.stepper._history = []
+    pmap.t = 0.0
+    pmap._set_chart()
+
+
+def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = None,
+            orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
+            arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
+            warm_periods: int = 2) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
-    the shooting refinement and the leading multipliers at the orbit."""
-    pmap.advance(transient_periods)
-    orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps)
-    mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv)
-    return StabilityPoint(pmap.omega, mult, orbit, transient_periods,
-                          {"orbit": orbit.evaluations, "arnoldi": mult.products})
+    the shooting refinement and the leading multipliers at the orbit.
+
+    start: a StabilityPoint of a nearby omega with a `seed`: the transient then starts from
+    its orbit (warm_start) and lasts `warm_periods`. products, eps: refine_orbit /
+    leading_multipliers; arnoldi_tol: ARPACK's tolerance."""
+    import time
+
+    t0 = time.perf_counter()
+    periods = transient_periods
+    if start is not None and start.seed is not None:
+        warm_start(pmap, start.seed)
+        periods = warm_periods
+    pmap.advance(periods)
+    orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps, products=products)
+    mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
+                               tol=arnoldi_tol)
+    seed = None
+    if hasattr(pmap, "load"):
+        pmap.load(orbit.z)                           # the orbit's lab state at phase 0
+        rod = pmap.rod
+        seed = (rod.q.copy(), rod.v.copy(), rod.frames.copy(), pmap.omega)
+    return StabilityPoint(pmap.omega, mult, orbit, periods,
+                          {"orbit": orbit.evaluations, "arnoldi": mult.products,
+                           "orbit_products": orbit.products, "transient": periods},
+                          seed, time.perf_counter() - t0)

@@ -15,7 +15,7 @@ from typing import Callable
 
 from scipy.optimize import brentq
 
-from helix_cli.stability.floquet import DEFAULT_EPS, StabilityPoint, analyse
+from helix_cli.stability.floquet import StabilityPoint, analyse
 
 
 class BracketError(ValueError):
@@ -38,14 +38,31 @@ class CriticalSearch:
 
     @property
     def evaluations(self) -> int:
-        """Period-map evaluations over the whole search (transients not counted)."""
-        return sum(sum(p.evaluations.values()) for p in self.points)
+        """Period-map evaluations (shooting) plus Arnoldi products over the whole search
+        (transients and the shooting's tangent products not counted)."""
+        return sum(p.evaluations.get("orbit", 0) + p.evaluations.get("arnoldi", 0)
+                   for p in self.points)
+
+    @property
+    def seconds(self) -> float:
+        """Wall time of the evaluated points [s] (NaN for points without a timing)."""
+        return float(sum(p.seconds for p in self.points))
 
 
 def growth_rate(build: Callable, omega: float, transient_periods: int = 10, k: int = 6,
-                eps: float = DEFAULT_EPS, ncv: int | None = None) -> StabilityPoint:
-    """The stability of the periodic orbit at omega (module doc)."""
-    return analyse(build(omega), transient_periods=transient_periods, k=k, eps=eps, ncv=ncv)
+                eps: float | None = None, ncv: int | None = None,
+                start: StabilityPoint | None = None, **kwargs) -> StabilityPoint:
+    """The stability of the periodic orbit at omega (module doc). start: a neighbouring
+    point to continue from (floquet.analyse); kwargs go to floquet.analyse (products,
+    arnoldi_tol, orbit_tol, warm_periods)."""
+    return analyse(build(omega), transient_periods=transient_periods, k=k, eps=eps, ncv=ncv,
+                   start=start, **kwargs)
+
+
+def nearest_seeded(points, omega: float) -> StabilityPoint | None:
+    """The point closest to omega that carries an orbit state to continue from, or None."""
+    seeded = [p for p in points if getattr(p, "seed", None) is not None]
+    return min(seeded, key=lambda p: abs(p.omega - omega)) if seeded else None
 
 
 def _lookup(known: dict, omega: float):
@@ -61,7 +78,8 @@ def _lookup(known: dict, omega: float):
 
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
                    on_point: Callable[[StabilityPoint], None] | None = None,
-                   known: dict | None = None, **kwargs) -> CriticalSearch:
+                   known: dict | None = None, warm: bool = True,
+                   **kwargs) -> CriticalSearch:
     """omega_b in [lo, hi] [rad/s] to the relative precision rtol; kwargs go to growth_rate.
     lo < hi. Raises BracketError when sigma(lo) and sigma(hi) have the same sign.
 
@@ -71,14 +89,17 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         an omega the search asks for that is in `known` (relative match 1e-12) is not
         evaluated again. Brent's iterates are a deterministic function of the sigmas, so a
         resumed search asks for the same omegas and reaches the same result. Known points
-        the search uses appear in `points` in the order the search used them."""
+        the search uses appear in `points` in the order the search used them.
+    warm: each omega after the first starts from the orbit of the nearest evaluated omega
+        (floquet.warm_start) instead of a full transient from the initial state."""
     points: list[StabilityPoint] = []
     known = dict(known or {})
 
     def sigma(omega: float) -> float:
         p = _lookup(known, omega)
         if p is None:
-            p = growth_rate(build, omega, **kwargs)
+            start = nearest_seeded(points, omega) if warm else None
+            p = growth_rate(build, omega, start=start, **kwargs)
             if on_point is not None:
                 on_point(p)
         points.append(p)

@@ -29,6 +29,7 @@ from helix_cli.scales import Scales
 from helix_cli.simulation import OmegaSchedule, SimulationSpec
 from helix_cli.stability.periodmap import PeriodMap
 from helix_cli.stability.search import CriticalSearch, critical_omega
+from helix_cli.stability.tangent import TangentPeriodMap
 
 
 def time_scale(spec: SimulationSpec) -> float:
@@ -46,22 +47,28 @@ def steps_per_period(spec: SimulationSpec, omega: float, n_nodes: int) -> int:
 
 
 def spec_period_map(spec: SimulationSpec, omega: float, newton_tol: float = 1e-10,
-                    periods: int = 1) -> PeriodMap:
-    """PeriodMap of the spec's rod at the constant clamp rate omega [rad/s] (module doc)."""
+                    periods: int = 1, fast: bool = True) -> PeriodMap:
+    """PeriodMap of the spec's rod at the constant clamp rate omega [rad/s] (module doc);
+    fast: a tangent.TangentPeriodMap (cheap products; not for the rss drag), else the plain
+    PeriodMap (finite differences of the full map)."""
     num = dataclasses.replace(spec.numerics, newton_tol=min(newton_tol,
                                                             spec.numerics.newton_tol))
     spec = dataclasses.replace(spec, numerics=num, omega=OmegaSchedule(omega))
     n = steps_per_period(spec, omega, spec.numerics.n_nodes or paper_node_count(spec.rod))
     run = driver.prepare(spec, dt=2.0 * math.pi / abs(omega) / n)
+    if fast and spec.numerics.hydrodynamics != "rss":
+        return TangentPeriodMap(run.rod, run.stepper, omega, n, periods)
     return PeriodMap(run.rod, run.stepper, omega, n, periods)
 
 
 def critical_omega_bar(spec: SimulationSpec, lo: float, hi: float, rtol: float = 1e-3,
                        **kwargs) -> tuple[float, float, CriticalSearch]:
     """(omega_bar_b, its uncertainty (half the final bracket), the search) for omega_bar in
-    [lo, hi]; kwargs go to search.growth_rate (transient_periods, k, eps, ncv)."""
+    [lo, hi]; kwargs go to search.critical_omega / growth_rate (transient_periods, k, eps, ncv,
+    products, arnoldi_tol, warm, on_point, known); fast=False: the plain PeriodMap."""
     unit = time_scale(spec)
-    search = critical_omega(lambda w: spec_period_map(spec, w), lo / unit, hi / unit,
+    fast = kwargs.pop("fast", True)
+    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast), lo / unit, hi / unit,
                             rtol=rtol, **kwargs)
     return search.omega_b * unit, search.uncertainty * unit, search
 
@@ -91,7 +98,8 @@ class StabilityResult:
 
 def point_omega_b(point, on_point=None, known=None, **kwargs) -> StabilityResult:
     """omega_b of a resolved point whose protocol is kind 'stability' (its bracket and target);
-    kwargs go to search.growth_rate (transient_periods, k, eps, ncv).
+    kwargs go to search.growth_rate (transient_periods, k, eps, ncv, products, arnoldi_tol,
+    warm); fast=False: the plain PeriodMap with finite-difference products.
 
     on_point: callable(StabilityPoint), called after each newly evaluated omega (to store it);
     known: {omega [rad/s]: StabilityPoint} evaluated before (resume): those omegas are not
@@ -100,7 +108,8 @@ def point_omega_b(point, on_point=None, known=None, **kwargs) -> StabilityResult
     if getattr(p, "kind", None) != "stability":
         raise ValueError(f"point_omega_b needs a protocol of kind 'stability', got {p.kind!r}")
     spec = point_spec(point)
-    search = critical_omega(lambda w: spec_period_map(spec, w), p.omega_lo, p.omega_hi,
+    fast = kwargs.pop("fast", True)
+    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast), p.omega_lo, p.omega_hi,
                             rtol=p.target, on_point=on_point, known=known, **kwargs)
     unit = time_scale(spec)
     return StabilityResult(search.omega_b, search.uncertainty, search.omega_b * unit,

@@ -153,7 +153,7 @@ class TangentPeriodMap(PeriodMap):
         system.factor = rec_factor
         st.newton = rec_newton
 
-    def __call__(self, z: np.ndarray, record: bool = True) -> np.ndarray:
+    def __call__(self, z: np.ndarray, record: bool = False) -> np.ndarray:
         """P(z); with record, keeps the trajectory for `jvp` (module doc)."""
         if not record:
             return super().__call__(z)

@@ -111,10 +111,12 @@ class TwirlRod:
 
 def twirl_period_map(gamma: float, n_nodes: int = 20, rod_spec: TwirlRod = TwirlRod(),
                      steps_per_period: int = 20, periods: int = 1,
-                     newton_tol: float = 1e-10, seed_amplitude: float = 1e-6) -> PeriodMap:
+                     newton_tol: float = 1e-10, seed_amplitude: float = 1e-6,
+                     fast: bool = False) -> PeriodMap:
     """PeriodMap of the straight rod turned at Gamma (module doc), starting straight and
     untwisted with a tiny transverse kink (seed_amplitude * L at the free end, so that the
-    transient need not start exactly on the symmetric state)."""
+    transient need not start exactly on the symmetric state); fast: a
+    tangent.TangentPeriodMap (products by perturbed trajectories)."""
     p = rod_spec.params
     nodes = straight_nodes(rod_spec.length, n_nodes)
     rod = DiscreteRod(nodes, p)
@@ -131,6 +133,10 @@ def twirl_period_map(gamma: float, n_nodes: int = 20, rod_spec: TwirlRod = Twirl
         s = np.linspace(0.0, 1.0, n_nodes)
         q[rod.node_dofs[:, 1]] += seed_amplitude * rod_spec.length * s ** 2
         rod.set_state(q)
+    if fast:
+        from helix_cli.stability.tangent import TangentPeriodMap
+
+        return TangentPeriodMap(rod, stepper, omega, steps_per_period, periods)
     return PeriodMap(rod, stepper, omega, steps_per_period, periods)
 
 
