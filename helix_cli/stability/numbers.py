@@ -16,11 +16,21 @@ tests/test_stability_twirl.py:
                                                          # would extrapolate from that sigma curve
     python -m helix_cli.stability.numbers floquet N WBAR SPP G       # Floquet sigma_bar with SPP
                                                          # steps per period and gravity G [m/s^2]
+Fast Floquet (tangent.py products, tangent shooting, warm starts; fig7's points with gravity;
+DBAR = fig7's wall.distance_ratio or 'none'; one BLAS thread):
+    python -m helix_cli.stability.numbers fast-check N WBAR          # tangent vs central
+                                                         # differences: products and multipliers
+    python -m helix_cli.stability.numbers fast-point N WBAR [DBAR] [fd]  # sigma_bar at one omega,
+                                                         # wall time per phase (fd: old products)
+    python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin]  # omega_bar_b by Brent
+                                                         # (1e-3), wall time per sigma and in all,
+                                                         # min wall gap of each orbit
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 
@@ -189,8 +199,157 @@ def floquet(n_nodes: int, omega_bar: float, spp: int, gravity: float) -> None:
           f"orbit residual {p.orbit.residual:.1e}, {time.perf_counter() - t0:.0f} s")
 
 
+def _fig7_point(n_nodes: int, dbar: str | None = None, spin: bool = False):
+    """fig7's point at wall.distance_ratio dbar ('none' or None: no wall) at N nodes; spin:
+    numerics.rotational_drag on."""
+    from pathlib import Path
+
+    from helix_cli.config.resolve import resolve_file
+
+    path = Path(__file__).resolve().parents[2] / "experiments" / "fig7.yaml"
+    want = None if dbar in (None, "none", "inf") else float(dbar)
+    point = next(p for p in resolve_file(path).points
+                 if (p.wall_distance_ratio is None) == (want is None)
+                 and (want is None or abs(p.wall_distance_ratio - want) < 1e-9))
+    spec = point.runs()[0].spec()
+    num = dataclasses.replace(spec.numerics, n_nodes=n_nodes,
+                              rotational_drag=spin or spec.numerics.rotational_drag)
+    return dataclasses.replace(spec, numerics=num)
+
+
+def _min_gap(spec, point) -> float:
+    """Smallest surface gap to the wall over the orbit's period, in r0 (inf without a wall):
+    the orbit (seed) integrated once more, the gap taken after every step."""
+    from helix_cli.physics.fluid.wall import PlaneWall
+    from helix_cli.stability.spec import spec_period_map
+
+    if spec.wall is None or point.seed is None:
+        return math.inf
+    wall = PlaneWall.from_params(spec.wall)
+    r0 = spec.rod.cross_section_radius
+    pm = spec_period_map(spec, point.omega)
+    from helix_cli.stability.floquet import warm_start
+
+    warm_start(pm, point.seed)
+    gap = math.inf
+    for i in range(pm.steps_per_period):
+        pm.stepper.step(i * pm.dt, pm.dt)
+        gap = min(gap, float(np.min(wall.height(pm.rod.positions()))) - r0)
+    return gap / r0
+
+
+def _single_blas():
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(1)
+
+
+def fast_check(n_nodes: int, omega_bar: float) -> None:
+    """Tangent products vs central differences of the full map, and the leading multipliers
+    both ways, at fig7's no-wall point (N small)."""
+    from helix_cli.stability.floquet import leading_multipliers, refine_orbit
+    from helix_cli.stability.spec import spec_period_map, time_scale
+
+    _single_blas()
+    spec = _fig7_point(n_nodes)
+    unit = time_scale(spec)
+    pm = spec_period_map(spec, omega_bar / unit)
+    pm.advance(10)
+    orbit = refine_orbit(pm, pm.state(), products="fd")
+    z = orbit.z
+    pm(z, record=True)
+    rng = np.random.default_rng(0)
+    linear = pm._linear
+    for trial in range(2):
+        d = rng.standard_normal(z.size)
+        h = 1e-5 * np.sqrt(z.size) / np.linalg.norm(d)
+        ref = (pm(z + h * d) - pm(z - h * d)) / (2.0 * h)
+        pm.ensure_trajectory(z)
+        for mode in ("linear", "rebuild"):
+            pm._linear = linear and mode == "linear"
+            for eps in (1e-5, 1e-6, 1e-7, 1e-8):
+                j = pm.jvp(d, eps)
+                print(f"direction {trial}, drag {mode}, eps {eps:g}: |J d - J d (central, eps "
+                      f"1e-5)| / |J d| = {np.linalg.norm(j - ref) / np.linalg.norm(ref):.2e}")
+    pm._linear = linear
+    t0 = time.perf_counter()
+    fd = leading_multipliers(pm, orbit, k=6, products="fd", central=True)
+    t1 = time.perf_counter()
+    tg = leading_multipliers(pm, orbit, k=6, products="tangent")
+    t2 = time.perf_counter()
+    print(f"N = {n_nodes}, omega_bar = {omega_bar:g}: leading multipliers, central fd "
+          f"({fd.products} products, {t1 - t0:.1f} s):", np.array2string(fd.values[:4], precision=8))
+    print(f"  tangent ({tg.products} products, {t2 - t1:.1f} s):",
+          np.array2string(tg.values[:4], precision=8))
+    print(f"  sigma_bar {fd.growth_rate * unit:+.6f} (fd) {tg.growth_rate * unit:+.6f} (tangent), "
+          f"max |mu_fd - mu_tangent| over 4 = {np.max(np.abs(fd.values[:4] - tg.values[:4])):.1e}")
+
+
+ARNOLDI = {"k": 4, "ncv": 16, "arnoldi_tol": 1e-6}   # the fast defaults of the numbers below
+
+
+def fast_point(n_nodes: int, omega_bar: float, dbar: str | None = None,
+               fd: bool = False) -> None:
+    from helix_cli.stability.floquet import analyse
+    from helix_cli.stability.spec import spec_period_map, time_scale
+
+    _single_blas()
+    spec = _fig7_point(n_nodes, dbar)
+    unit = time_scale(spec)
+    t0 = time.perf_counter()
+    pm = spec_period_map(spec, omega_bar / unit, fast=not fd)
+    t1 = time.perf_counter()
+    t = time.perf_counter()
+    pm(pm.state())
+    t_map = time.perf_counter() - t
+    kw = {"products": "fd", "k": 6} if fd else dict(ARNOLDI)
+    p = analyse(pm, transient_periods=20, **kw)
+    m = p.multipliers
+    print(f"fig7 D_bar {dbar or 'none'}, N = {n_nodes}, omega_bar = {omega_bar:g}"
+          f"{' (finite differences)' if fd else ''}: sigma_bar = {p.growth_rate * unit:+.5f}, "
+          f"orbit residual {p.orbit.residual:.1e}, work {p.evaluations}, build {t1 - t0:.1f} s, "
+          f"one map {t_map:.2f} s, analysis {p.seconds:.1f} s")
+    print("  multipliers", np.array2string(m.values, precision=6))
+    print("  exponents x mu l^4/EI", np.array2string(m.exponents * unit, precision=3))
+
+
+def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
+               spin: bool = False) -> None:
+    from helix_cli.stability.spec import critical_omega_bar, time_scale
+
+    _single_blas()
+    spec = _fig7_point(n_nodes, dbar, spin)
+    unit = time_scale(spec)
+    t0 = time.perf_counter()
+
+    def report(p):
+        print(f"  omega_bar {p.omega * unit:8.3f}  sigma_bar {p.growth_rate * unit:+.4f}  "
+              f"|mu_max| {abs(p.multipliers.leading):.6f} arg {np.angle(p.multipliers.leading):+.4f}"
+              f"  orbit residual {p.orbit.residual:.1e}  work {p.evaluations}  "
+              f"{p.seconds:.1f} s", flush=True)
+
+    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=20,
+                                    on_point=report, **ARNOLDI)
+    wall = time.perf_counter() - t0
+    gaps = [_min_gap(spec, p) for p in s.points] if spec.wall is not None else []
+    print(f"fig7 D_bar {dbar or 'none'}{' spin drag' if spin else ''}, N = {n_nodes}: "
+          f"omega_bar_b = {wb:.2f} +- {err:.2f} ({100 * err / wb:.2f} %), {len(s.points)} omegas, "
+          f"{wall:.0f} s wall ({wall / len(s.points):.0f} s per sigma), load "
+          f"{open('/proc/loadavg').read().split()[0]}")
+    if gaps:
+        print("  min wall gap of each orbit [r0]:", [round(g, 3) for g in gaps])
+
+
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["direct"]:
+    if sys.argv[1:2] == ["fast-check"] and len(sys.argv) == 4:
+        fast_check(int(sys.argv[2]), float(sys.argv[3]))
+    elif sys.argv[1:2] == ["fast-point"] and len(sys.argv) in (4, 5, 6):
+        fast_point(int(sys.argv[2]), float(sys.argv[3]),
+                   sys.argv[4] if len(sys.argv) > 4 else None, sys.argv[5:6] == ["fd"])
+    elif sys.argv[1:2] == ["fast-helix"] and len(sys.argv) in (5, 6, 7):
+        fast_helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
+                   sys.argv[5] if len(sys.argv) > 5 else None, sys.argv[6:7] == ["spin"])
+    elif sys.argv[1:2] == ["direct"]:
         direct(sys.argv[2:])
     elif sys.argv[1:2] == ["floquet"] and len(sys.argv) == 6:
         floquet(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]))
