@@ -20,6 +20,8 @@ Fast Floquet (tangent.py products, tangent shooting, warm starts; fig7's points 
 DBAR = fig7's wall.distance_ratio or 'none'; one BLAS thread):
     python -m helix_cli.stability.numbers fast-check N WBAR          # tangent vs central
                                                          # differences: products and multipliers
+    python -m helix_cli.stability.numbers fast-bench N WBAR          # wall time of a map, a
+                                                         # recorded map, a tangent product
     python -m helix_cli.stability.numbers fast-point N WBAR [DBAR] [fd]  # sigma_bar at one omega,
                                                          # wall time per phase (fd: old products)
     python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin]  # omega_bar_b by Brent
@@ -285,6 +287,43 @@ def fast_check(n_nodes: int, omega_bar: float) -> None:
           f"max |mu_fd - mu_tangent| over 4 = {np.max(np.abs(fd.values[:4] - tg.values[:4])):.1e}")
 
 
+def fast_bench(n_nodes: int, omega_bar: float, repeat: int = 3) -> None:
+    """Wall time of one period map (= one finite-difference product), one recorded map and one
+    tangent product (drag 'linear' and 'rebuild') in one run, fig7's no-wall point, after a
+    5-period transient; ratios against the plain map."""
+    from helix_cli.stability.spec import spec_period_map, time_scale
+
+    _single_blas()
+    spec = _fig7_point(n_nodes)
+    unit = time_scale(spec)
+    pm = spec_period_map(spec, omega_bar / unit)
+    pm.advance(5)
+    z = pm.state()
+    d = np.random.default_rng(0).standard_normal(z.size)
+
+    def timed(f) -> float:
+        t = time.perf_counter()
+        for _ in range(repeat):
+            f()
+        return (time.perf_counter() - t) / repeat
+
+    load0 = open("/proc/loadavg").read().split()[0]
+    t_map = timed(lambda: pm(z))
+    t_rec = timed(lambda: pm(z, record=True))
+    linear = pm._linear
+    t_lin = timed(lambda: pm.jvp(d))
+    pm._linear = False
+    t_reb = timed(lambda: pm.jvp(d))
+    pm._linear = linear
+    print(f"fig7 no wall, N = {n_nodes}, omega_bar = {omega_bar:g}, {pm.steps_per_period} steps "
+          f"per period, 1 BLAS thread, load {load0} -> {open('/proc/loadavg').read().split()[0]}:")
+    print(f"  period map (one forward-difference product) {t_map:.2f} s; recorded map "
+          f"{t_rec:.2f} s ({t_rec / t_map:.2f}x)")
+    print(f"  tangent product, linear drag {t_lin:.2f} s ({t_map / t_lin:.1f}x faster); "
+          f"rebuilt drag {t_reb:.2f} s ({t_map / t_reb:.1f}x faster); central differences "
+          f"cost 2 maps ({2 * t_map / t_lin:.1f}x the linear tangent product)")
+
+
 ARNOLDI = {"k": 4, "ncv": 16, "arnoldi_tol": 1e-6}   # the fast defaults of the numbers below
 
 
@@ -343,6 +382,8 @@ def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
 if __name__ == "__main__":
     if sys.argv[1:2] == ["fast-check"] and len(sys.argv) == 4:
         fast_check(int(sys.argv[2]), float(sys.argv[3]))
+    elif sys.argv[1:2] == ["fast-bench"] and len(sys.argv) == 4:
+        fast_bench(int(sys.argv[2]), float(sys.argv[3]))
     elif sys.argv[1:2] == ["fast-point"] and len(sys.argv) in (4, 5, 6):
         fast_point(int(sys.argv[2]), float(sys.argv[3]),
                    sys.argv[4] if len(sys.argv) > 4 else None, sys.argv[5:6] == ["fd"])

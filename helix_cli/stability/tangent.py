@@ -135,10 +135,12 @@ class TangentPeriodMap(PeriodMap):
     def _wrap_stepper(self) -> None:
         st, system = self.stepper, self.stepper.system
         factor, newton = system.factor, st.newton
-        self._solves, self._last_pred = [], None
+        self._solves, self._last_pred, self._recording = [], None, False
 
         def rec_factor(*args, **kw):
             solve = factor(*args, **kw)
+            if not self._recording:
+                return solve
 
             def logged(rhs):
                 self._solves.append(solve)
@@ -146,7 +148,7 @@ class TangentPeriodMap(PeriodMap):
             return logged
 
         def rec_newton(q, *args, **kw):
-            if self._last_pred is None:
+            if self._recording and self._last_pred is None:
                 self._last_pred = q.copy()
             return newton(q, *args, **kw)
 
@@ -158,8 +160,21 @@ class TangentPeriodMap(PeriodMap):
         if not record:
             return super().__call__(z)
         self.load(z)
-        rod, st = self.rod, self.stepper
-        steps, t = [], 0.0
+        steps = []
+        self.trajectory = None                        # (free the previous one first)
+        self._recording = True
+        try:
+            self._record_steps(steps)
+        finally:
+            self._recording = False
+            self._solves, self._last_pred = [], None
+        self.evaluations += 1
+        image = self._image()
+        self.trajectory = Trajectory(np.array(z, dtype=float), image.copy(), steps)
+        return image
+
+    def _record_steps(self, steps: list) -> None:
+        rod, st, t = self.rod, self.stepper, 0.0
         for _ in range(self.periods * self.steps_per_period):
             q0, v0, fr0 = rod.q.copy(), rod.v.copy(), rod.frames.copy()
             self._solves, self._last_pred = [], None
@@ -174,10 +189,6 @@ class TangentPeriodMap(PeriodMap):
             steps.append(rec)
             t += self.dt
             self.steps += 1
-        self.evaluations += 1
-        image = self._image()
-        self.trajectory = Trajectory(np.array(z, dtype=float), image.copy(), steps)
-        return image
 
     def _idle_contacts(self, rec: StepRecord) -> tuple:
         """Indices of the barrier contacts (wall, self) whose smallest gap at x_k and at
