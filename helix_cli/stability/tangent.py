@@ -4,28 +4,35 @@
 evaluation P(z) (`record=True`), what the step needs to be repeated from a nearby state: the
 state before the step (q_k, v_k and the reference frames), the first Newton iterate (the
 predictor), the accepted q_{k+1}, the residual G_{k+1} left there (|G| < newton_tol) and the
-last factorized Newton matrix of the step. A product J d is then the forward difference
+factorized Newton matrix each update of the step used. A product J d is then the forward difference
 
     J d ~ (P~(z + h d) - P(z)) / h,   h |d| = eps sqrt(n)   (the same step rule as floquet.py)
 
 of a perturbed trajectory P~ that, step by step, solves the SAME implicit-Euler equations as
 the stepper (inertia, elastic forces with the frames carried by time-parallel transport from
-the perturbed state, loads) by chord iterations with the base step's factorization, starting
-from the base predictor shifted by the perturbation (the first iterate's frames are transported
-along the same path as the base step's, so the frame holonomy of the Newton path is common to
-both and cancels in the difference). Two differences from a plain evaluation keep the product
-cheap and clean:
- * the perturbed step is converged on the PINNED residual G~(q~) = G_{k+1} (the base step's
-   own residual), so the Newton noise of the base (up to newton_tol) does not enter J d: the
-   difference is that of two solutions of the same equations, to the chord tolerance `rtol`
-   relative to the perturbation; no factorization and no Hessian are computed;
+the perturbed state, loads) by REPLAYING the base step's Newton path: the same number of
+updates with the same factorized matrices (no factorization, no Hessian), starting from the
+base predictor shifted by the perturbation of the stepper's own predictor (q_k + dt v_k plus
+the cubic extrapolation of the perturbed velocities). Why replay: the stepper re-adapts the
+reference frames at every Newton iterate, from the previous iterate, so its converged angles
+depend on the Newton path through the holonomy of those transports (~1e-6 rad per step for
+the paper's helix at T/100). A perturbed full-map evaluation follows a path that differs from
+the base's by O(perturbation), and finite differences of P include that dependence (it sits
+in the angle rates: without the predictor extrapolation their block of J d is off by 1.7 %,
+everything else by 1e-5); the replay reproduces it. The replayed updates contract the
+perturbation's residual as they contracted the base's (to ~newton_tol relative), so no
+further iteration is needed (measured: 2.4e-6 relative error without, 2.3e-6 with `pinned`
+chord iterations on the base's residual G~(q~) = G_{k+1}, fig7 N = 20). Besides:
  * drag="linear" (LSBT with the normal-equation inversion, the default hydrodynamics): the
    resistance operator R(x_k) of the perturbed step is not rebuilt; its lagged argument enters
    to first order, f~ = -R(x_k) (x~_{k+1} - x~_k)/dt - dR[x~_k - x_k] u_k with u_k the base
    velocity, and dR[dx] u the derivative of the least-squares solve (as steady.lsbt_force_
-   jacobian: only the geometry matrix A, by central differences, and the Voronoi row scaling
-   are differenced). The neglected term is O(|dx|^2) ~ eps^2. drag="rebuild" calls the drag's
-   own begin_step at the perturbed x~_k (exact; costs one resistance assembly per step).
+   jacobian: only the geometry matrix A, by a forward difference of step 1e-8 l, and the
+   Voronoi row scaling are differenced). The neglected term is O(|dx|^2) ~ eps^2.
+   drag="rebuild" calls the drag's own begin_step at the perturbed x~_k (exact; one
+   resistance assembly per step). Both agree with central differences to the same 2e-6;
+ * barrier contacts (wall, self) whose smallest gap at x_k and x_{k+1} is at least 2 d_hat
+   (zero force and Jacobian nearby) are left out of the perturbed residual.
 Steps the base cut (Newton failure, half steps) are repeated with the full stepper.
 
 Compared with central differences of the full map (floquet.leading_multipliers, central=True)
@@ -40,7 +47,7 @@ import numpy as np
 import scipy.linalg as la
 
 from helix_cli.physics.fluid.coupling import HydrodynamicDrag, LSBTModel
-from helix_cli.physics.fluid.inversion import basis_matrix, c_matrix
+from helix_cli.physics.fluid.inversion import basis_matrix
 from helix_cli.physics.fluid.lsbt import voronoi_lengths
 from helix_cli.physics.rod.rod import FrameState
 from helix_cli.stability.periodmap import PeriodMap
@@ -100,14 +107,16 @@ class _FrozenDrag:
 class TangentPeriodMap(PeriodMap):
     """PeriodMap with recorded base trajectories and cheap products `jvp` (module doc).
 
-    drag: 'linear' | 'rebuild'; rtol: relative tolerance of the chord iterations of a
-    perturbed step (on the update, relative to the perturbation); max_chord: iteration cap.
+    drag: 'linear' | 'rebuild'; pinned: after the replayed updates, chord iterations on the
+    pinned residual until the update is below rtol times the perturbation (at most max_chord;
+    off by default: the replay alone is as accurate, module doc).
     Counters besides PeriodMap's: `products` (jvp calls), `chord_iterations`,
     `chord_unconverged` (perturbed steps that hit max_chord), `fallback_steps`.
     """
 
     def __init__(self, rod, stepper, omega: float, steps_per_period: int, periods: int = 1,
-                 drag: str = "linear", rtol: float = 1e-6, max_chord: int = 8):
+                 drag: str = "linear", rtol: float = 1e-6, max_chord: int = 8,
+                 pinned: bool = False):
         super().__init__(rod, stepper, omega, steps_per_period, periods)
         if drag not in DRAG_MODES:
             raise ValueError(f"drag must be one of {DRAG_MODES}, got {drag!r}")
@@ -115,6 +124,7 @@ class TangentPeriodMap(PeriodMap):
         self.rtol, self.max_chord = float(rtol), int(max_chord)
         self.products = self.chord_iterations = self.chord_unconverged = 0
         self.fallback_steps = 0
+        self.replay, self.pinned = None, bool(pinned)  # replay: None = every base update
         self.trajectory: Trajectory | None = None
         self._drag = next((f for f in stepper.forces if isinstance(f, HydrodynamicDrag)), None)
         self._linear = (drag == "linear" and self._drag is not None
@@ -266,7 +276,7 @@ class TangentPeriodMap(PeriodMap):
             self(z, record=True)
         return self.trajectory
 
-    def jvp(self, d: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    def jvp(self, d: np.ndarray, eps: float = 1e-7) -> np.ndarray:
         """J d at the recorded trajectory's start (module doc); d (2 n_free,) scaled units."""
         tr = self.trajectory
         if tr is None:
@@ -315,14 +325,15 @@ class TangentPeriodMap(PeriodMap):
         st.apply_bcs(q, rec.t + dt)
         free, s = st.system.free, self._qscale
         kin = rod.adapt_frames(q)
-        for solve in rec.solves:                 # the base step's Newton path, shifted
+        replay = rec.solves if self.replay is None else rec.solves[:self.replay]
+        for solve in replay:                     # the base step's Newton path, shifted
             g = self._residual(q, kin, forces)
             q[free] += solve(-g[free])
             kin = rod.adapt_frames(q)
         pert = np.max(np.abs(shift[free] * s))   # size of the perturbation
         last = rec.solves[-1]
-        converged = False
-        for _ in range(self.max_chord):          # then converge on the pinned residual
+        converged = not self.pinned
+        for _ in range(self.max_chord if self.pinned else 0):   # the pinned residual
             r = self._residual(q, kin, forces) - rec.g1
             dq = last(-r[free])
             q[free] += dq
