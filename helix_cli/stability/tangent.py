@@ -19,10 +19,14 @@ depend on the Newton path through the holonomy of those transports (~1e-6 rad pe
 the paper's helix at T/100). A perturbed full-map evaluation follows a path that differs from
 the base's by O(perturbation), and finite differences of P include that dependence (it sits
 in the angle rates: without the predictor extrapolation their block of J d is off by 1.7 %,
-everything else by 1e-5); the replay reproduces it. The replayed updates contract the
-perturbation's residual as they contracted the base's (to ~newton_tol relative), so no
-further iteration is needed (measured: 2.4e-6 relative error without, 2.3e-6 with `pinned`
-chord iterations on the base's residual G~(q~) = G_{k+1}, fig7 N = 20). Besides:
+everything else by 1e-5); the replay reproduces it. After the replayed updates the step is
+converged on the PINNED residual G~(q~) = G_{k+1} (the base step's own residual, so the
+base's Newton noise does not enter J d) by chord iterations with the last factorization,
+until the update is below rtol = 1e-6 of the perturbation. For the paper's helix one such
+iteration is the check (the base's 2-4 updates from a predictor error of ~1e-3 already
+contract the perturbation to newton_tol); for the twirling rod, whose base steps converge
+after ONE update (the twirling state hardly moves), they are needed: without them J d is off
+by 8 % (`pinned=False`). Besides:
  * drag="linear" (LSBT with the normal-equation inversion, the default hydrodynamics): the
    resistance operator R(x_k) of the perturbed step is not rebuilt; its lagged argument enters
    to first order, f~ = -R(x_k) (x~_{k+1} - x~_k)/dt - dR[x~_k - x_k] u_k with u_k the base
@@ -109,14 +113,14 @@ class TangentPeriodMap(PeriodMap):
 
     drag: 'linear' | 'rebuild'; pinned: after the replayed updates, chord iterations on the
     pinned residual until the update is below rtol times the perturbation (at most max_chord;
-    off by default: the replay alone is as accurate, module doc).
+    module doc: needed when the base converged in fewer updates than the perturbation needs).
     Counters besides PeriodMap's: `products` (jvp calls), `chord_iterations`,
     `chord_unconverged` (perturbed steps that hit max_chord), `fallback_steps`.
     """
 
     def __init__(self, rod, stepper, omega: float, steps_per_period: int, periods: int = 1,
                  drag: str = "linear", rtol: float = 1e-6, max_chord: int = 8,
-                 pinned: bool = False):
+                 pinned: bool = True):
         super().__init__(rod, stepper, omega, steps_per_period, periods)
         if drag not in DRAG_MODES:
             raise ValueError(f"drag must be one of {DRAG_MODES}, got {drag!r}")
