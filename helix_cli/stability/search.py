@@ -65,13 +65,18 @@ def nearest_seeded(points, omega: float) -> StabilityPoint | None:
     return min(seeded, key=lambda p: abs(p.omega - omega)) if seeded else None
 
 
+KNOWN_RTOL = 1e-7
+
+
 def _lookup(known: dict, omega: float):
-    """The StabilityPoint of `known` at omega (relative match 1e-12: floats that went through a
-    database round trip), or None."""
+    """The StabilityPoint of `known` at omega (relative match KNOWN_RTOL = 1e-7: a resumed
+    search whose earlier sigmas came from differently warm-started orbits asks for omegas that
+    differ in the last digits; a sigma 1e-7 away in omega is as good at a target >= 1e-6),
+    or None."""
     if omega in known:
         return known[omega]
     for w, p in known.items():
-        if abs(w - omega) <= 1e-12 * max(abs(w), abs(omega)):
+        if abs(w - omega) <= KNOWN_RTOL * max(abs(w), abs(omega)):
             return p
     return None
 
@@ -86,10 +91,12 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
     on_point: called with each NEWLY evaluated StabilityPoint right after its evaluation (e.g.
         to store it); not called for points taken from `known`.
     known: {omega [rad/s]: StabilityPoint} already evaluated (e.g. by an interrupted search);
-        an omega the search asks for that is in `known` (relative match 1e-12) is not
-        evaluated again. Brent's iterates are a deterministic function of the sigmas, so a
-        resumed search asks for the same omegas and reaches the same result. Known points
-        the search uses appear in `points` in the order the search used them.
+        an omega the search asks for that is in `known` (relative match KNOWN_RTOL = 1e-7)
+        is not evaluated again. Brent's iterates are a deterministic function of the sigmas,
+        so a resumed search asks for the same omegas and reaches the same result. Known
+        points the search uses appear in `points` in the order the search used them; a known
+        point without a `seed` (e.g. read back from a database) cannot be continued from, so
+        the next new omega then starts with the full transient.
     warm: each omega after the first starts from the orbit of the nearest evaluated omega
         (floquet.warm_start) instead of a full transient from the initial state."""
     points: list[StabilityPoint] = []
