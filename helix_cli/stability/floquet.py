@@ -12,6 +12,12 @@ O(eta / eps) noise: eps = 1e-6 by default. `central=True` uses central differenc
 truncation, two evaluations per product). tests/test_stability_twirl.py checks that eps = 1e-5
 and 1e-7 give the same leading multiplier.
 
+With a tangent.TangentPeriodMap (spec_period_map's default) the products are instead the map's
+`jvp` (perturbed trajectories replaying the recorded base steps: tangent.py; eps = 1e-7 by
+the same rule, its noise being ~1e-13), the shooting is Newton with GMRES on those products
+(`_refine_tangent`), and `analyse` can continue from a neighbouring omega's orbit
+(`warm_start`). `products='fd'` keeps the finite differences of the full map.
+
 The multipliers are the eigenvalues of J of largest modulus (scipy.sparse.linalg.eigs, ARPACK's
 implicitly restarted Arnoldi, on a LinearOperator); the growth rate of the orbit is
 sigma = ln |mu_max| / (m T) [1/s] (m T: the time the map spans).
@@ -131,7 +137,10 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
                             dtype=float)
         norm = float(np.linalg.norm(f))
         rtol = max(1e-6, min(1e-3, 0.1 * tol * np.sqrt(n) / norm))
-        dz, _ = gmres(op, -f, rtol=rtol, atol=0.0, restart=60, maxiter=3)
+        try:
+            dz, _ = gmres(op, -f, rtol=rtol, atol=0.0, restart=60, maxiter=3)
+        except TypeError:                                   # scipy < 1.12: `tol`
+            dz, _ = gmres(op, -f, tol=rtol, atol=0.0, restart=60, maxiter=3)
         lam, improved = 1.0, False
         for _ in range(5):
             z_new = z + lam * dz
