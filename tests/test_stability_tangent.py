@@ -31,13 +31,17 @@ from helix_cli.stability.twirl import (GAMMA_C_WPG, TwirlRod, continuum_critical
 ROD = TwirlRod()
 
 
-def _helix_map(n_nodes: int, omega_bar: float, drag: str) -> TangentPeriodMap:
+def _helix_map(n_nodes: int, omega_bar: float, drag: str,
+               dbar: float | None = None) -> TangentPeriodMap:
     from pathlib import Path
 
     from helix_cli.config.resolve import resolve_file
 
     path = Path(__file__).resolve().parents[1] / "experiments" / "fig7.yaml"
-    point = next(p for p in resolve_file(path).points if p.wall is None)
+    point = next(p for p in resolve_file(path).points
+                 if (p.wall_distance_ratio is None if dbar is None
+                     else p.wall_distance_ratio is not None
+                     and abs(p.wall_distance_ratio - dbar) < 1e-9))
     spec = point.runs()[0].spec()
     num = dataclasses.replace(spec.numerics, n_nodes=n_nodes, newton_tol=1e-10)
     omega = omega_bar / time_scale(spec)
@@ -47,11 +51,13 @@ def _helix_map(n_nodes: int, omega_bar: float, drag: str) -> TangentPeriodMap:
     return TangentPeriodMap(run.rod, run.stepper, omega, n, drag=drag)
 
 
-@pytest.mark.parametrize("drag", ["linear", "rebuild"])
-def test_tangent_products_match_central_differences(drag):
-    """fig7's no-wall helix (LSBT, gravity, self-contact), N = 16, omega_bar = 390, after two
-    periods of transient: J d by the tangent products vs central differences of P."""
-    pm = _helix_map(16, 390.0, drag)
+@pytest.mark.parametrize("drag, dbar", [("linear", None), ("rebuild", None),
+                                        ("linear", 0.273)])
+def test_tangent_products_match_central_differences(drag, dbar):
+    """fig7's helix (LSBT, gravity, self-contact; no wall, or the wall at D_bar = 0.273 with
+    Blake's images and the wall contact), N = 16, omega_bar = 390, after two periods of
+    transient: J d by the tangent products vs central differences of P."""
+    pm = _helix_map(16, 390.0, drag, dbar)
     pm.advance(2)
     z = pm.state()
     pm(z, record=True)
@@ -60,7 +66,8 @@ def test_tangent_products_match_central_differences(drag):
     h = 1e-5 * np.sqrt(z.size) / np.linalg.norm(d)
     ref = (pm(z + h * d) - pm(z - h * d)) / (2.0 * h)
     err = np.linalg.norm(fast - ref) / np.linalg.norm(ref)
-    assert err < 2e-5, f"|J d (tangent, drag={drag}) - J d (central)| / |J d| = {err:.2e}"
+    assert err < 2e-5, (f"|J d (tangent, drag={drag}, D_bar={dbar}) - J d (central)| / |J d| "
+                        f"= {err:.2e}")
     assert pm.chord_unconverged == 0 and pm.fallback_steps == 0, (
         f"{pm.chord_unconverged} perturbed steps did not converge, {pm.fallback_steps} fell back")
 
