@@ -2,6 +2,8 @@
 tests/test_stability_twirl.py:
 
     python -m helix_cli.stability.numbers twirl          # Gamma_c vs N, density, dt (~6 min)
+    (twirl, helix, point, floquet: the finite-difference products of the full map, every omega
+    from rest, as when the numbers quoted with them were measured)
     python -m helix_cli.stability.numbers helix N LO HI  # omega_bar_b of fig7's no-wall point
                                                          # at N nodes, bracket [LO, HI]
     python -m helix_cli.stability.numbers point N WBAR   # sigma_bar and multipliers there at
@@ -52,7 +54,8 @@ def twirl() -> None:
         t0 = time.perf_counter()
         s = critical_omega(lambda w: twirl_period_map(rod.gamma(w), n_nodes=n, rod_spec=rod,
                                                       steps_per_period=spp),
-                           rod.omega(8.0), rod.omega(10.0), rtol=1e-4, transient_periods=8)
+                           rod.omega(8.0), rod.omega(10.0), rtol=1e-4, transient_periods=8,
+                           warm=False)
         p = min(s.points, key=lambda p: abs(p.omega - s.omega_b))
         freq = abs(p.multipliers.exponents[0].imag) * rod.bending_time
         print(f"N = {n:3d}  density {density:g} kg/m^3  {spp} steps/period: "
@@ -83,7 +86,7 @@ def point(n_nodes: int, omega_bar: float) -> None:
     spec = _fig7_no_wall(n_nodes)
     unit = time_scale(spec)
     t0 = time.perf_counter()
-    pm = spec_period_map(spec, omega_bar / unit)
+    pm = spec_period_map(spec, omega_bar / unit, fast=False)   # the finite-difference path
     p = analyse(pm, transient_periods=20, k=6)
     m = p.multipliers
     print(f"fig7 no wall, N = {n_nodes}, omega_bar = {omega_bar:g}: sigma_bar = "
@@ -100,7 +103,8 @@ def helix(n_nodes: int, lo: float, hi: float) -> None:
     spec = _fig7_no_wall(n_nodes)
     unit = time_scale(spec)
     t0 = time.perf_counter()
-    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=20)
+    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=20, fast=False,
+                                    warm=False)
     print(f"fig7 no wall, N = {n_nodes}: omega_bar_b = {wb:.2f} +- {err:.2f} "
           f"({len(s.points)} omegas, {s.evaluations} period maps, "
           f"{time.perf_counter() - t0:.0f} s)")
@@ -192,7 +196,7 @@ def floquet(n_nodes: int, omega_bar: float, spp: int, gravity: float) -> None:
     spec = dataclasses.replace(spec, numerics=dataclasses.replace(
         spec.numerics, dt=2.0 * math.pi / omega / spp))
     t0 = time.perf_counter()
-    pm = spec_period_map(spec, omega)
+    pm = spec_period_map(spec, omega, fast=False)
     p = analyse(pm, transient_periods=20, k=6)
     exps = p.multipliers.exponents[:4] * unit
     print(f"floquet fig7 no wall, N = {n_nodes}, omega_bar = {omega_bar:g}, "
