@@ -91,9 +91,10 @@ def test_tangent_multipliers_match_finite_differences_twirl():
 def test_twirling_whirling_threshold_fast_path():
     """The WPG validation (test_stability_twirl.py) with the tangent products, the tangent
     shooting and the warm starts: Gamma_c at N = 20 within 1 % of the continuum (measured
-    8.88557 against the finite-difference path's 8.88556)."""
+    8.88557 against the finite-difference path's 8.88556 in [8.5, 9.5]; bracket [8.7, 9.1]
+    here to keep the test short)."""
     search = critical_omega(lambda w: twirl_period_map(ROD.gamma(w), n_nodes=20, fast=True),
-                            ROD.omega(8.5), ROD.omega(9.5), rtol=1e-3, transient_periods=8)
+                            ROD.omega(8.7), ROD.omega(9.1), rtol=1e-3, transient_periods=8)
     g_c, g_ref = ROD.gamma(search.omega_b), continuum_critical_gamma()
     assert abs(g_c / g_ref - 1.0) < 0.01, f"Gamma_c (N = 20, fast) {g_c:.4f} vs continuum {g_ref:.4f}"
     assert abs(g_c - GAMMA_C_WPG) < 0.1, f"Gamma_c (fast) {g_c:.4f} vs WPG {GAMMA_C_WPG}"

@@ -31,6 +31,8 @@ import numpy as np
 from scipy.optimize import NoConvergence, newton_krylov
 from scipy.sparse.linalg import LinearOperator, eigs, gmres
 
+from helix_cli.simulation import SimulationError
+
 DEFAULT_EPS = 1e-6
 TANGENT_EPS = 1e-7          # tangent.py: the pinned products' noise is ~1e-13 (step rule sqrt)
 PRODUCTS = ("auto", "fd", "tangent")
@@ -122,7 +124,7 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
 def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: float) -> Orbit:
     """Newton shooting with the tangent products: (J - I) dz = -(P(z) - z) by GMRES (relative
     tolerance 1e-3 against |F|, or what brings |F| to tol/10), full steps, halved while the
-    residual grows (at most 4 halvings)."""
+    residual grows or the trial state cannot be integrated (at most 4 halvings)."""
     start, p0 = pmap.evaluations, pmap.products
     n = z0.size
     z = np.array(z0, dtype=float)
@@ -144,8 +146,11 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
         lam, improved = 1.0, False
         for _ in range(5):
             z_new = z + lam * dz
-            image_new = pmap(z_new, record=True)
-            res_new = float(np.max(np.abs(image_new - z_new)))
+            try:
+                image_new = pmap(z_new, record=True)
+                res_new = float(np.max(np.abs(image_new - z_new)))
+            except (ValueError, SimulationError):      # e.g. a trial state through the wall
+                image_new, res_new = None, np.inf
             if res_new < res:
                 improved = True
                 break
