@@ -13,13 +13,11 @@ deterministic Brent search asks for the same omegas and computes none of them tw
 
 `analyse(point, on_point=None, known=None)` is the analysis a StabilityJob runs (a module-level
 function, pickled into pool and Dask workers; tests pass a fake one). `point_omega_b` here is
-the default: helix_cli.stability.spec.point_omega_b, through a thin adapter for versions of it
-without the `on_point` / `known` keywords.
+the default: helix_cli.stability.spec.point_omega_b.
 """
 
 from __future__ import annotations
 
-import inspect
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -37,68 +35,12 @@ class StabilityJob:
     kwargs: dict = field(default_factory=dict)
 
 
-def _supports_resume(fn) -> bool:
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
-    return "on_point" in params and "known" in params
-
-
 def point_omega_b(point, on_point=None, known=None, **kwargs):
     """helix_cli.stability.spec.point_omega_b(point, on_point=..., known=..., **kwargs) ->
-    StabilityResult. For a version without those keywords, the same Brent search with them
-    (the search of helix_cli.stability.search.critical_omega, omegas in `known` not
-    evaluated again, on_point after each newly evaluated one)."""
+    StabilityResult (imported here so that pool and Dask workers import the analysis only
+    when they run a stability point)."""
     from helix_cli.stability import spec as sspec
-    if _supports_resume(sspec.point_omega_b):
-        return sspec.point_omega_b(point, on_point=on_point, known=known, **kwargs)
-    return _point_omega_b_resumable(point, on_point, known or {}, **kwargs)
-
-
-def _point_omega_b_resumable(point, on_point, known: dict, **kwargs):
-    """Adapter (removed once stability/search.py has `on_point` and `known` on main)."""
-    from scipy.optimize import brentq
-
-    from helix_cli.stability import search as ssearch
-    from helix_cli.stability import spec as sspec
-    p = point.protocol
-    if getattr(p, "kind", None) != "stability":
-        raise ValueError(f"point_omega_b needs a protocol of kind 'stability', got {p.kind!r}")
-    spec = sspec.point_spec(point)
-    points: list = []
-
-    def lookup(omega):
-        for w, q in known.items():
-            if w == omega or abs(w - omega) <= 1e-12 * max(abs(w), abs(omega)):
-                return q
-        return None
-
-    def sigma(omega: float) -> float:
-        q = lookup(omega)
-        if q is None:
-            q = ssearch.growth_rate(lambda w: sspec.spec_period_map(spec, w), omega, **kwargs)
-            if on_point is not None:
-                on_point(q)
-        points.append(q)
-        return q.growth_rate
-
-    lo, hi, rtol = p.omega_lo, p.omega_hi, p.target
-    s_lo, s_hi = sigma(lo), sigma(hi)
-    if s_lo * s_hi > 0.0:
-        raise ssearch.BracketError(
-            f"the growth rate has the same sign at both ends of the bracket: "
-            f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, sigma({hi:g} rad/s) = {s_hi:.4g} 1/s")
-    cache = {lo: s_lo, hi: s_hi}
-    root = brentq(lambda w: cache[w] if w in cache else sigma(w), lo, hi,
-                  xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
-    low = [q.omega for q in points if (q.growth_rate < 0.0) == (s_lo < 0.0)]
-    high = [q.omega for q in points if (q.growth_rate < 0.0) != (s_lo < 0.0)]
-    search = ssearch.CriticalSearch(root, max(w for w in low if w <= root),
-                                    min(w for w in high if w >= root), points)
-    unit = sspec.time_scale(spec)
-    return sspec.StabilityResult(search.omega_b, search.uncertainty, search.omega_b * unit,
-                                 search.uncertainty * unit, search)
+    return sspec.point_omega_b(point, on_point=on_point, known=known, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,5 @@
 """runner.stability.point_omega_b: with `known` it asks for the same omegas as a fresh search
-and evaluates none of the known ones, on_point sees each new one, and (through the adapter
-for a stability/spec.py without those keywords, or stabfast's version) it finds the root of
+and evaluates none of the known ones, on_point sees each new one, and it finds the root of
 helix_cli.stability.search.critical_omega. The growth rate is a stand-in (monkeypatched
 search.growth_rate), so this runs in milliseconds."""
 
@@ -37,14 +36,7 @@ def calls(monkeypatch):
     return asked
 
 
-@pytest.mark.parametrize("adapter", [True, False], ids=["adapter", "spec.point_omega_b"])
-def test_resume_asks_for_the_same_omegas_and_computes_none_twice(point, calls, adapter,
-                                                                 monkeypatch):
-    if adapter:
-        monkeypatch.setattr(rs, "_supports_resume", lambda fn: False)
-    elif not rs._supports_resume(__import__("helix_cli.stability.spec",
-                                            fromlist=["x"]).point_omega_b):
-        pytest.skip("stability/spec.py point_omega_b has no on_point/known yet (stabfast)")
+def test_resume_asks_for_the_same_omegas_and_computes_none_twice(point, calls):
     seen = []
     full = rs.point_omega_b(point, on_point=seen.append)
     fresh = list(calls)
