@@ -8,9 +8,11 @@ threshold (tests/test_stability_twirl.py is); it checks that the runner stores w
 analysis computes: one row per evaluated omega, a sign change of sigma around the stored root
 inside the final bracket, run_results and group_results, and that a rerun computes nothing.
 
-Marked slow: with today's period-map Floquet one omega costs ~30 s here (5 omegas, 176 s on
-the shared 2-core machine at load ~6); it should drop under 30 s with the fast analysis
-(stabfast), and then lose the mark."""
+Marked slow: 6 omegas in 72 s on the shared 2-core machine (load ~3) with the fast Floquet.
+At these coarse steps its replayed-step shooting does not converge the orbit at omega_bar =
+300 (residual 0.22, a spurious sigma_bar = +578 before the fallback), so that omega is redone
+with finite differences of the full map (floquet.analyse): this test is also the check of
+that fallback (every stored orbit residual < 1e-6)."""
 
 from __future__ import annotations
 

@@ -254,7 +254,10 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
 
     start: a StabilityPoint of a nearby omega with a `seed`: the transient then starts from
     its orbit (warm_start) and lasts `warm_periods`. products, eps: refine_orbit /
-    leading_multipliers; arnoldi_tol: ARPACK's tolerance."""
+    leading_multipliers; arnoldi_tol: ARPACK's tolerance. With products 'auto' on a
+    TangentPeriodMap, an orbit the tangent shooting does not converge is refined again, and
+    its multipliers taken, with finite differences of the full map (those maps are counted in
+    evaluations['orbit'] and ['arnoldi'])."""
     import time
 
     t0 = time.perf_counter()
@@ -264,6 +267,12 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
         periods = warm_periods
     pmap.advance(periods)
     orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps, products=products)
+    if not orbit.converged and products == "auto" and _use_tangent(pmap, products):
+        # the replayed-step products assume the perturbed steps follow the base steps' Newton
+        # path; where the tangent shooting stalls (seen on very coarse steps, 6 per period),
+        # the finite differences of the full map are the reference: redo this omega with them
+        orbit = refine_orbit(pmap, orbit.z, tol=orbit_tol, products="fd")
+        products, eps = "fd", None
     mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
                                tol=arnoldi_tol)
     seed = None
