@@ -107,6 +107,7 @@ def test_an_undeclared_summary_key_is_refused_not_kept_silently(repo):
     ok = dict(empty_summary(0.9, 0.5), n_samples=0, tau_source=None, wall_contact_t=1.0)
     repo.save_result(rid, ok)
     assert repo.result(rid).extra == {"tau_source": None, "wall_contact_t": 1.0}
-    assert set(RUN_RESULT_EXTRA_KEYS) == {"tau_source", "wall_contact_t", "postbuckling"}
+    assert set(RUN_RESULT_EXTRA_KEYS) == {"tau_source", "wall_contact_t", "postbuckling",
+                                          "richardson"}
     with _pytest.raises(ValueError, match="typo_key"):
         repo.save_result(rid, dict(ok, typo_key=3))

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import sys
 import time
 
@@ -206,7 +207,8 @@ def floquet(n_nodes: int, omega_bar: float, spp: int, gravity: float) -> None:
 
 
 def _fig7_point(n_nodes: int, dbar: str | None = None, spin: bool = False):
-    """fig7's point at wall.distance_ratio dbar ('none' or None: no wall) at N nodes; spin:
+    """fig7's point at wall.distance_ratio dbar ('none' or None: no wall; a distance fig7 does
+    not sweep, e.g. 5 or 10: fig7.yaml resolved at that distance) at N nodes; spin:
     numerics.rotational_drag on."""
     from pathlib import Path
 
@@ -214,9 +216,15 @@ def _fig7_point(n_nodes: int, dbar: str | None = None, spin: bool = False):
 
     path = Path(__file__).resolve().parents[2] / "experiments" / "fig7.yaml"
     want = None if dbar in (None, "none", "inf") else float(dbar)
-    point = next(p for p in resolve_file(path).points
-                 if (p.wall_distance_ratio is None) == (want is None)
-                 and (want is None or abs(p.wall_distance_ratio - want) < 1e-9))
+    points = [p for p in resolve_file(path).points
+              if (p.wall_distance_ratio is None) == (want is None)
+              and (want is None or abs(p.wall_distance_ratio - want) < 1e-9)]
+    if not points:                       # a distance fig7 does not sweep: its file at that D_bar
+        from helix_cli.config.resolve import resolve_text
+        text = re.sub(r"wall\.distance_ratio: \[[^\]]*\]", f"wall.distance_ratio: [{want}]",
+                      path.read_text())
+        points = list(resolve_text(text, str(path)).points)
+    point = points[0]
     spec = point.runs()[0].spec()
     num = dataclasses.replace(spec.numerics, n_nodes=n_nodes,
                               rotational_drag=spin or spec.numerics.rotational_drag)
