@@ -81,6 +81,26 @@ def _lookup(known: dict, omega: float):
     return None
 
 
+def bracketed_root(sigma: Callable[[float], float], points: list, lo: float, hi: float,
+                   rtol: float) -> tuple[float, float, float]:
+    """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] by Brent's method to the
+    relative precision rtol (both ends evaluated first, no omega evaluated twice) and the final
+    bracket, the closest evaluated omegas on either side of the root. sigma appends each
+    evaluated point (.omega, .growth_rate) to `points`. Raises BracketError when sigma(lo) and
+    sigma(hi) have the same sign."""
+    s_lo, s_hi = sigma(lo), sigma(hi)
+    if s_lo * s_hi > 0.0:
+        raise BracketError(f"the growth rate has the same sign at both ends of the bracket: "
+                           f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, "
+                           f"sigma({hi:g} rad/s) = {s_hi:.4g} 1/s")
+    cache = {lo: s_lo, hi: s_hi}
+    root = brentq(lambda w: cache[w] if w in cache else sigma(w), lo, hi,
+                  xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
+    low_side = [p.omega for p in points if (p.growth_rate < 0.0) == (s_lo < 0.0)]
+    high_side = [p.omega for p in points if (p.growth_rate < 0.0) != (s_lo < 0.0)]
+    return root, max(w for w in low_side if w <= root), min(w for w in high_side if w >= root)
+
+
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
                    on_point: Callable[[StabilityPoint], None] | None = None,
                    known: dict | None = None, warm: bool = True,
@@ -112,19 +132,5 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         points.append(p)
         return p.growth_rate
 
-    s_lo, s_hi = sigma(lo), sigma(hi)
-    if s_lo * s_hi > 0.0:
-        raise BracketError(f"the growth rate has the same sign at both ends of the bracket: "
-                           f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, "
-                           f"sigma({hi:g} rad/s) = {s_hi:.4g} 1/s")
-    cache = {lo: s_lo, hi: s_hi}
-
-    def f(omega: float) -> float:
-        return cache[omega] if omega in cache else sigma(omega)
-
-    root = brentq(f, lo, hi, xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
-    low_side = [p.omega for p in points if (p.growth_rate < 0.0) == (s_lo < 0.0)]
-    high_side = [p.omega for p in points if (p.growth_rate < 0.0) != (s_lo < 0.0)]
-    b_lo = max(w for w in low_side if w <= root)
-    b_hi = min(w for w in high_side if w >= root)
+    root, b_lo, b_hi = bracketed_root(sigma, points, lo, hi, rtol)
     return CriticalSearch(root, b_lo, b_hi, points)

@@ -61,12 +61,12 @@ from typing import Callable
 
 import numpy as np
 import scipy.linalg as la
-from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
 from helix_cli.physics.fluid.inversion import basis_matrix, c_matrix
 from helix_cli.physics.fluid.lsbt import voronoi_lengths
 from helix_cli.physics.rod.frames import reference_spin_gradient
+from helix_cli.stability.search import bracketed_root
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -579,19 +579,7 @@ def critical_omega_direct(problem_at: Callable[[float], RotatingFrameProblem], l
         points.append(p)
         return p.growth_rate
 
-    s_lo = sigma(lo)
-    s_hi = sigma(hi)
-    if s_lo * s_hi > 0.0:
-        raise ValueError(f"the growth rate has the same sign at both ends of the bracket: "
-                         f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, sigma({hi:g} rad/s) = "
-                         f"{s_hi:.4g} 1/s")
-    cache = {lo: s_lo, hi: s_hi}
-    root = brentq(lambda w: cache[w] if w in cache else sigma(w), lo, hi,
-                  xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
-    neg = [p.omega for p in points if (p.growth_rate < 0.0) == (s_lo < 0.0)]
-    pos = [p.omega for p in points if (p.growth_rate < 0.0) != (s_lo < 0.0)]
-    b_lo = max(w for w in neg if w <= root)
-    b_hi = min(w for w in pos if w >= root)
+    root, b_lo, b_hi = bracketed_root(sigma, points, lo, hi, rtol)
     return DirectSearch(root, b_lo, b_hi, points, time.perf_counter() - t0)
 
 
