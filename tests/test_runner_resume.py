@@ -268,6 +268,57 @@ def test_worker_death_fails_only_its_point(tmp_path, fake_solver, monkeypatch):
             assert r.status == "interrupted" and "pool broke" in r.message, (r.status, r.message)
 
 
+def test_a_pool_that_breaks_at_submit_keeps_finished_runs_and_retries_the_rest(
+        tmp_path, fake_solver, monkeypatch):
+    """The race CI hit: a worker died between two submits, so `submit` itself raises
+    BrokenProcessPool. The run already finished keeps its result (not computed again); the
+    claimed, never-sent one gets a new attempt; nothing stays `running`."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    import helix_cli.runner.api as api
+    from helix_cli.runner import backends
+
+    class BreakingBackend(backends.SerialBackend):
+        capacity = 2
+
+        def __init__(self, handle, break_at):
+            super().__init__(handle)
+            self.n, self.break_at = 0, break_at
+
+        def submit(self, task):
+            self.n += 1
+            if self.n == self.break_at:
+                raise BrokenProcessPool("a child process terminated abruptly")
+            return super().submit(task)
+
+        def broke(self, exc):
+            return isinstance(exc, BrokenProcessPool)
+
+    class Conn:
+        opened = 0
+
+        def open(self, handle, workers=None):
+            Conn.opened += 1
+            return BreakingBackend(handle, 2 if Conn.opened == 1 else 0)
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(api, "connect", lambda *a, **k: Conn())
+    calls, sim = counting(fake_solver)
+    text = BASE_YAML + "sweep:\n  protocol.omega_bar: [300, 341, 360]\n"
+    repo = Repository(make_engine(f"sqlite:///{tmp_path}/p.sqlite"))
+    rep = run(text, repo, solver=sim, workers=2)
+    st = {round(r.omega_bar): r.status for r in current(repo)}
+    assert st == {300: "completed", 341: "completed", 360: "completed"}, st
+    assert len(calls) == 3, f"{len(calls)} solver calls for 3 points: a finished run was redone"
+    assert rep.exit_code == 0 and Conn.opened == 2, (rep.exit_code, Conn.opened)
+    archived = [r for r, _ in repo.list_runs(include_archived=True) if r.archived]
+    assert [(r.status, round(r.omega_bar)) for r in archived] == [("interrupted", 341)], \
+        [(r.status, r.omega_bar, r.message) for r in archived]
+    assert "pool broke" in archived[0].message, archived[0].message
+
+
 def test_a_run_cut_short_at_wall_contact_is_rerun_with_the_contact_model(repo, fake_solver):
     """A completed row with stopped = 'wall_contact' (helix before its contact model) shares
     the run_key of the contact run: the next `helix run` supersedes it (new attempt, old row

@@ -196,6 +196,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
         backend = conn.open(coord.handle, 1 if alone is not None else None)
         coord.remote = backend.remote
         inflight: dict = {}
+        unsent: list[PlannedRun] = []   # claimed, but the pool broke before it took them
         broken: str | None = None
         try:
             while batch or inflight:
@@ -203,13 +204,23 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                     p = batch.pop(0)
                     queue.remove(p)
                     if coord.claim(p):
-                        inflight[backend.submit(coord.task(p, solver))] = p
-                done = backend.wait(inflight, WAIT_S) if inflight else set()
-                stop_if_requested()
-                backend.poll()
-                broken = backend.lost()
-                if broken:
-                    break
+                        try:
+                            inflight[backend.submit(coord.task(p, solver))] = p
+                        except Exception as exc:  # noqa: BLE001 - a pool that broke meanwhile
+                            if not backend.broke(exc):
+                                raise
+                            broken = "its worker pool broke (a worker process died)"
+                            unsent.append(p)
+                            break
+                if broken:              # keep what finished before the pool broke
+                    done = {fut for fut in inflight if fut.done()}
+                else:
+                    done = backend.wait(inflight, WAIT_S) if inflight else set()
+                    stop_if_requested()
+                    backend.poll()
+                    broken = backend.lost()
+                    if broken:
+                        break
                 for fut in done:
                     p = inflight[fut]
                     try:
@@ -233,7 +244,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
         if broken is None:
             continue
         restarts += 1
-        victims = list(inflight.values())
+        victims = list(inflight.values()) + unsent
         if alone is not None and alone in victims:
             coord.finish(WorkerResult(alone.run_id, "failed", message=(
                 "worker process died (killed or crashed) while running it, also when "
