@@ -28,6 +28,18 @@ def _blas_one_thread():
         yield
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """`@pytest.mark.ci_variants("sqlite-workers2", ...)`: of a parametrized test, only the
+    listed variants run by default; the others are marked `slow` (same code path on another
+    backend or worker count; `pytest -m slow` runs them)."""
+    for item in items:
+        keep = item.get_closest_marker("ci_variants")
+        callspec = getattr(item, "callspec", None)
+        if keep is not None and callspec is not None and callspec.id not in keep.args:
+            item.add_marker(pytest.mark.slow)
+
+
 # ---------------------------------------------------------------- databases (dbinfra) ---
 # `db_url` runs a test on SQLite and on PostgreSQL (marker `postgres`). The PostgreSQL server
 # is the one of $HELIX_TEST_POSTGRES_URL (.ci/run starts one); without it the postgres

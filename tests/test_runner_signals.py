@@ -123,6 +123,7 @@ def test_sigkill_of_the_coordinator_its_workers_exit(write_exp, db_url):
     assert t < 5, f"the orphans took {t:.1f} s to notice"
 
 
+@pytest.mark.ci_variants("sqlite")
 def test_lost_manager_marks_runs_interrupted_never_failed(write_exp, db_url):
     path = write_exp(LONG.replace("duration_bar: 1.0", "duration_bar: 0.5")
                      + "sweep:\n  protocol.omega_bar: [300, 320, 340]\n")

@@ -135,6 +135,7 @@ def _log_omegas(path) -> list[tuple[int, float]]:
         return [(int(a), float(b)) for a, b in (line.split() for line in fh if line.strip())]
 
 
+@pytest.mark.ci_variants("sqlite-workers2", "postgresql-serial")
 @pytest.mark.parametrize("workers", [1, 2], ids=["serial", "workers2"])
 def test_resume_after_sigkill_recomputes_no_omega(write_exp, db_url, tmp_path, workers):
     """SIGKILL the coordinator after a few evaluated omegas; the rerun marks the run stale,
@@ -235,6 +236,7 @@ def test_stability_points_on_dask(tmp_path):
     _check_stored(url)
 
 
+@pytest.mark.ci_variants("postgresql")
 def test_sigterm_marks_the_point_interrupted_and_the_rerun_resumes(write_exp, db_url,
                                                                   tmp_path):
     path = write_exp(STAB_YAML)
