@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import NoConvergence, newton_krylov
-from scipy.sparse.linalg import LinearOperator, eigs, gmres
+from scipy.sparse.linalg import LinearOperator, eigs
 
 from helix_cli.simulation import SimulationError
 
@@ -59,6 +59,22 @@ class Orbit:
     evaluations: int
     converged: bool
     products: int = 0            # Jacobian products (tangent shooting; 0 for newton_krylov)
+    krylov: "Krylov | None" = None   # the last shooting solve's Arnoldi relation (tangent)
+
+
+@dataclass(frozen=True)
+class Krylov:
+    """The Arnoldi relation J V_m = V_m+1 H of the period map's Jacobian J built by one GMRES
+    solve (`gmres_arnoldi`): basis (n, m + 1) with orthonormal columns, hessenberg (m + 1, m),
+    at the state z where the products were taken."""
+
+    basis: np.ndarray
+    hessenberg: np.ndarray
+    z: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return self.hessenberg.shape[1]
 
 
 @dataclass(frozen=True)
@@ -71,6 +87,8 @@ class Multipliers:
     products: int
     span: float
     eps: float
+    method: str = "arnoldi"      # 'arnoldi' (ARPACK) or 'ritz' (the shooting's Krylov space)
+    residual: float = float("nan")   # ritz: |J x - mu x| / (|mu| |x|) of the leading pair
 
     @property
     def leading(self) -> complex:
@@ -121,28 +139,72 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
                  converged and res < 10 * tol)
 
 
+def forcing_term(norm: float, previous: float | None, tol: float, n: int) -> float:
+    """GMRES relative tolerance of an inexact Newton step at residual 2-norm `norm` (previous:
+    the last step's): Eisenstat & Walker's choice 2, 0.9 (|F_k| / |F_k-1|)^2, capped at 1e-3
+    (the first step: 1e-3), but no tighter than what brings |F| to tol / 10 (max-norm tol,
+    i.e. 2-norm ~ tol sqrt(n)), floored at 1e-10. Solving the linear model more accurately
+    than the Newton step's own O(|dz|^2) error buys nothing: at fig7's point (D_bar = 0.273,
+    omega_bar = 380) the old fixed 1e-6 spent 72 products and this 30, to the same orbit
+    (residual 2.5e-11) and the same multipliers."""
+    eta = 1e-3 if previous is None else min(1e-3, 0.9 * (norm / previous) ** 2)
+    return max(eta, min(1e-3, 0.1 * tol * np.sqrt(n) / norm), 1e-10)
+
+
+def gmres_arnoldi(jmul, b: np.ndarray, rtol: float, max_size: int = 120
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """GMRES for (J - I) x = b from x = 0, without restarts, keeping its Krylov space:
+    (x, basis, hessenberg) with J basis[:, :m] = basis @ hessenberg (Arnoldi, modified
+    Gram-Schmidt with one re-orthogonalization). jmul(v) = J v. Stops when the residual is
+    below rtol |b|, at max_size products, or at a breakdown (an invariant subspace: then the
+    solve is exact in it)."""
+    n = b.size
+    beta = float(np.linalg.norm(b))
+    basis = np.zeros((n, max_size + 1))
+    hess = np.zeros((max_size + 1, max_size))
+    basis[:, 0] = b / beta
+    m, y = 0, np.zeros(0)
+    for j in range(max_size):
+        w = np.asarray(jmul(basis[:, j]), dtype=float)
+        for _ in range(2):
+            h = basis[:, :j + 1].T @ w
+            w -= basis[:, :j + 1] @ h
+            hess[:j + 1, j] += h
+        hess[j + 1, j] = np.linalg.norm(w)
+        m = j + 1
+        shifted = hess[:m + 1, :m] - np.eye(m + 1, m)           # the Hessenberg of J - I
+        rhs = np.zeros(m + 1)
+        rhs[0] = beta
+        y = np.linalg.lstsq(shifted, rhs, rcond=None)[0]
+        resid = float(np.linalg.norm(shifted @ y - rhs))
+        if hess[j + 1, j] <= 1e-14 * beta:
+            break
+        basis[:, j + 1] = w / hess[j + 1, j]
+        if resid <= rtol * beta:
+            break
+    return basis[:, :m] @ y, basis[:, :m + 1], hess[:m + 1, :m]
+
+
 def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: float) -> Orbit:
     """Newton shooting with the tangent products: (J - I) dz = -(P(z) - z) by GMRES (relative
-    tolerance 1e-3 against |F|, or what brings |F| to tol/10), full steps, halved while the
-    residual grows or the trial state cannot be integrated (at most 4 halvings)."""
+    tolerance `forcing_term`), full steps, halved while the residual grows or the trial state
+    cannot be integrated (at most 4 halvings)."""
     start, p0 = pmap.evaluations, pmap.products
     n = z0.size
     z = np.array(z0, dtype=float)
     image = pmap(z, record=True)
     res = float(np.max(np.abs(image - z)))
     best = (z, image, res)
+    previous, krylov = None, None
     for _ in range(max_newton):
         if res < tol:
             break
         f = image - z
-        op = LinearOperator((n, n), matvec=lambda d: pmap.jvp(d, eps) - np.ravel(d),
-                            dtype=float)
         norm = float(np.linalg.norm(f))
-        rtol = max(1e-6, min(1e-3, 0.1 * tol * np.sqrt(n) / norm))
-        try:
-            dz, _ = gmres(op, -f, rtol=rtol, atol=0.0, restart=60, maxiter=3)
-        except TypeError:                                   # scipy < 1.12: `tol`
-            dz, _ = gmres(op, -f, tol=rtol, atol=0.0, restart=60, maxiter=3)
+        rtol = forcing_term(norm, previous, tol, n)
+        previous = norm
+        dz, basis, hess = gmres_arnoldi(lambda d: pmap.jvp(d, eps), -f, rtol)
+        krylov = Krylov(basis, hess, z.copy())
         lam, improved = 1.0, False
         for _ in range(5):
             z_new = z + lam * dz
@@ -163,7 +225,82 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
     if pmap.trajectory is None or not np.array_equal(pmap.trajectory.z, z):
         image = pmap(z, record=True)
     return Orbit(z, image, res, pmap.evaluations - start, res < 10 * tol,
-                 pmap.products - p0)
+                 pmap.products - p0, krylov)
+
+
+RITZ_TOL = 1e-5
+RITZ_MIN_SIZE = 6
+RITZ_MAX_SIZE = 14
+
+
+def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
+                     eps: float | None = None) -> Multipliers | None:
+    """The leading multipliers from the Krylov space of the orbit's last shooting solve
+    (Orbit.krylov, built at a state within the last Newton update of the orbit), refined at
+    the orbit. The Ritz pair (theta, x) of largest modulus of that space (x = V_m y with
+    H_m y = theta y) starts a search space S = span(Re x, Im x) at the orbit; Rayleigh-Ritz
+    in S (the eigenpairs of S^T J S), and while the leading pair's residual
+    |J x - theta x| / (|theta| |x|) is above tol, S grows by that residual's real and
+    imaginary parts (two products each time; a Davidson step without preconditioner, i.e.
+    the block Krylov space of the start). The residual bounds the multiplier's error for a
+    well-conditioned eigenvalue (sigma off by <= tol / T). None (fall back to ARPACK) when
+    the orbit has no Krylov space of at least RITZ_MIN_SIZE products, S reaches
+    RITZ_MAX_SIZE, or a Ritz value of the shooting's space that S does not hold has a larger
+    modulus. values: the checked pair (or real multiplier) first, then the shooting space's
+    other Ritz values by modulus (estimates, not checked); modes: the Ritz vectors."""
+    kr = orbit.krylov
+    if kr is None or kr.size < RITZ_MIN_SIZE:
+        return None
+    eps = TANGENT_EPS if eps is None else eps
+    m = kr.size
+    theta, y = np.linalg.eig(kr.hessenberg[:m, :m])
+    order = np.argsort(-np.abs(theta))
+    theta, y = theta[order], y[:, order]
+    x0 = kr.basis[:, :m] @ y[:, 0]
+    pmap.ensure_trajectory(orbit.z)
+    p0 = pmap.products
+    space = np.zeros((x0.size, 0))
+    images = np.zeros((x0.size, 0))
+    new = [x0.real, x0.imag] if abs(theta[0].imag) > 0.0 else [x0.real]
+    mu, x, resid = 0j, x0, np.inf
+    while True:
+        for v in new:
+            for _ in range(2):
+                v = v - space @ (space.T @ v)
+            norm = float(np.linalg.norm(v))
+            if norm <= 1e-10:
+                continue
+            space = np.column_stack([space, v / norm])
+            images = np.column_stack([images, pmap.jvp(space[:, -1], eps)])
+        vals, vecs = np.linalg.eig(space.T @ images)
+        lead = int(np.argmax(np.abs(vals)))
+        mu = complex(vals[lead])
+        x = space @ vecs[:, lead]
+        r = images @ vecs[:, lead] - mu * x
+        resid = float(np.linalg.norm(r) / (abs(mu) * np.linalg.norm(x)))
+        if resid <= tol or space.shape[1] + 2 > RITZ_MAX_SIZE:
+            break
+        new = [r.real, r.imag] if abs(mu.imag) > 0.0 else [r.real]
+    if not resid <= tol:
+        return None
+    x = x / np.linalg.norm(x)
+    if abs(mu.imag) > 0.0:
+        vals_out, modes = [mu, np.conj(mu)], [x, np.conj(x)]
+    else:
+        vals_out, modes = [complex(mu.real)], [x.real + 0j]
+    for i in range(1, m):
+        if len(vals_out) >= k:
+            break
+        if abs(theta[i] - theta[0]) < 1e-8 * abs(theta[0]) or \
+                abs(theta[i] - np.conj(theta[0])) < 1e-8 * abs(theta[0]):
+            continue
+        if abs(theta[i]) > abs(mu) * (1.0 + tol):
+            return None                          # the shooting saw a larger one S does not hold
+        v = kr.basis[:, :m] @ y[:, i]
+        vals_out.append(complex(theta[i]))
+        modes.append(v / np.linalg.norm(v))
+    return Multipliers(np.array(vals_out), np.column_stack(modes), pmap.products - p0,
+                       pmap.period * pmap.periods, eps, "ritz", resid)
 
 
 def leading_multipliers(pmap, orbit: Orbit, k: int = 6, ncv: int | None = None,
@@ -248,7 +385,7 @@ def warm_start(pmap, seed: tuple) -> None:
 def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = None,
             orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
             arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
-            warm_periods: int = 2) -> StabilityPoint:
+            warm_periods: int = 2, ritz: bool = True) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
     the shooting refinement and the leading multipliers at the orbit.
 
@@ -273,8 +410,12 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
         # the finite differences of the full map are the reference: redo this omega with them
         orbit = refine_orbit(pmap, orbit.z, tol=orbit_tol, products="fd")
         products, eps = "fd", None
-    mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
-                               tol=arnoldi_tol)
+    mult = None
+    if ritz and _use_tangent(pmap, products):
+        mult = ritz_multipliers(pmap, orbit, k=k, eps=eps)
+    if mult is None:
+        mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
+                                   tol=arnoldi_tol)
     seed = None
     if hasattr(pmap, "load"):
         pmap.load(orbit.z)                           # the orbit's lab state at phase 0

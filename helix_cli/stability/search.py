@@ -3,17 +3,18 @@
 `build(omega)` returns a fresh PeriodMap at the clamp rate omega [rad/s] with the rod in its
 initial state (e.g. the omega = 0 equilibrium); for every omega the analysis integrates the
 transient, refines the periodic orbit and takes the leading multipliers (floquet.analyse).
-sigma(omega) = ln |mu_max| / (m T) [1/s] crosses zero at omega_b; scipy.optimize.brentq finds it
-to the relative precision `rtol`, and the uncertainty reported is half the final bracket: the
-closest evaluated omegas on either side of the root.
+sigma(omega) = ln |mu_max| / (m T) [1/s] crosses zero at omega_b: `bracketed_root` finds a sign
+change from two interior omegas of the bracket (secant steps outwards while there is none) and
+then shrinks it (inverse interpolation, steps that close the bracket, bisection as the
+safeguard) to the relative precision `rtol`; the uncertainty
+reported is half the final bracket, the closest evaluated omegas on either side of the root,
+at most rtol omega_b.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Callable
-
-from scipy.optimize import brentq
 
 from helix_cli.stability.floquet import StabilityPoint, analyse
 
@@ -81,24 +82,127 @@ def _lookup(known: dict, omega: float):
     return None
 
 
+def _sign_change(sigma: Callable[[float], float], lo: float, hi: float
+                 ) -> tuple[float, float, float, float]:
+    """(a, s_a, b, s_b) with a < b in [lo, hi] and sigma(a), sigma(b) of opposite signs (or one
+    zero): sigma at the two points that split [lo, hi] in thirds, then, while the last two
+    have the same sign, at the secant's root through them, moved at least a twelfth of the
+    bracket past the nearer one and at most to the end of the bracket. A smooth sigma with
+    one root in [lo, hi] is bracketed after two or three evaluations, none of them at the
+    bracket's ends (where the orbit is furthest from the threshold and the costliest to
+    refine). Raises BracketError when an end is reached without a sign change."""
+    third, step = (hi - lo) / 3.0, (hi - lo) / 12.0
+    a, b = lo + third, hi - third
+    s_a, s_b = sigma(a), sigma(b)
+    seen = {a: s_a, b: s_b}
+    while s_a * s_b > 0.0:
+        slope = (s_b - s_a) / (b - a)
+        towards_hi = slope * s_b < 0.0 if slope != 0.0 else True
+        if towards_hi:
+            if b >= hi:
+                break
+            guess = b - s_b / slope if slope != 0.0 else hi
+            c = min(hi, max(guess, b + step))
+            a, s_a, b = b, s_b, c
+            s_b = sigma(c)
+        else:
+            if a <= lo:
+                break
+            guess = a - s_a / slope
+            c = max(lo, min(guess, a - step))
+            b, s_b, a = a, s_a, c
+            s_a = sigma(c)
+        seen[c] = s_a if c == a else s_b
+    if s_a * s_b > 0.0:
+        told = ", ".join(f"sigma({w:g} rad/s) = {seen[w]:.4g} 1/s" for w in sorted(seen))
+        raise BracketError(f"the growth rate has the same sign at every omega evaluated in the "
+                           f"bracket [{lo:g}, {hi:g}] rad/s, up to the end the secant points "
+                           f"to: {told}")
+    return a, s_a, b, s_b
+
+
+CLOSE = 0.9        # a closing step lands CLOSE * 2 rtol omega past the nearer bracket end
+
+
+def _inverse_interpolation(pts: list[tuple[float, float]]) -> float:
+    """The omega where the polynomial omega(sigma) through pts [(omega, sigma)] (Lagrange
+    form, 2 or 3 points of distinct sigma) is at sigma = 0."""
+    x = 0.0
+    for i, (wi, si) in enumerate(pts):
+        term = wi
+        for j, (_, sj) in enumerate(pts):
+            if j != i:
+                term *= sj / (sj - si)
+        x += term
+    return x
+
+
+def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float, s_b: float,
+                 rtol: float, seen: dict) -> tuple[float, float, float]:
+    """(root, a, b): shrink the sign change [a, b] until b - a <= 2 rtol min(a, b).
+    Each step: the root estimate x by inverse quadratic interpolation through a, b and the
+    evaluated omega next nearest to the root (secant when that fails or leaves (a, b));
+    when x is within 2 CLOSE rtol omega of a bracket end, the next omega is that end plus
+    2 CLOSE rtol omega towards x (so that, x being right, the bracket is closed on the other
+    side in one evaluation); else x itself, kept rtol omega / 2 inside the bracket; a
+    bisection when two steps did not halve the bracket. seen: every evaluated
+    {omega: sigma} (updated)."""
+    widths = [b - a]
+    x = a - s_a * (b - a) / (s_b - s_a)
+    while True:
+        tol = rtol * min(abs(a), abs(b))
+        if b - a <= 2.0 * tol:
+            return min(max(x, a), b), a, b
+        others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - x))
+        x = a - s_a * (b - a) / (s_b - s_a)
+        if others and len({s_a, s_b, seen[others[0]]}) == 3:
+            iqi = _inverse_interpolation([(a, s_a), (b, s_b), (others[0], seen[others[0]])])
+            if a < iqi < b:
+                x = iqi
+        if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+            c = 0.5 * (a + b)
+        elif x - a <= 2.0 * CLOSE * tol:
+            c = min(a + 2.0 * CLOSE * tol, 0.5 * (a + b))
+        elif b - x <= 2.0 * CLOSE * tol:
+            c = max(b - 2.0 * CLOSE * tol, 0.5 * (a + b))
+        else:
+            c = min(max(x, a + 0.5 * tol), b - 0.5 * tol)
+        s_c = sigma(c)
+        seen[c] = s_c
+        if s_c == 0.0:
+            return c, c, c
+        if (s_c < 0.0) == (s_a < 0.0):
+            a, s_a = c, s_c
+        else:
+            b, s_b = c, s_c
+        widths.append(b - a)
+        x = a - s_a * (b - a) / (s_b - s_a)
+
+
 def bracketed_root(sigma: Callable[[float], float], points: list, lo: float, hi: float,
                    rtol: float) -> tuple[float, float, float]:
-    """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] by Brent's method to the
-    relative precision rtol (both ends evaluated first, no omega evaluated twice) and the final
-    bracket, the closest evaluated omegas on either side of the root. sigma appends each
-    evaluated point (.omega, .growth_rate) to `points`. Raises BracketError when sigma(lo) and
-    sigma(hi) have the same sign."""
-    s_lo, s_hi = sigma(lo), sigma(hi)
-    if s_lo * s_hi > 0.0:
-        raise BracketError(f"the growth rate has the same sign at both ends of the bracket: "
-                           f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, "
-                           f"sigma({hi:g} rad/s) = {s_hi:.4g} 1/s")
-    cache = {lo: s_lo, hi: s_hi}
-    root = brentq(lambda w: cache[w] if w in cache else sigma(w), lo, hi,
-                  xtol=0.25 * rtol * min(abs(lo), abs(hi)), rtol=1e-15)
-    low_side = [p.omega for p in points if (p.growth_rate < 0.0) == (s_lo < 0.0)]
-    high_side = [p.omega for p in points if (p.growth_rate < 0.0) != (s_lo < 0.0)]
-    return root, max(w for w in low_side if w <= root), min(w for w in high_side if w >= root)
+    """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] to the relative precision rtol
+    and the final bracket, the closest evaluated omegas on either side of the root, with
+    b_hi - b_lo <= 2 rtol omega (the uncertainty, half the bracket, is at most rtol omega).
+    A sign change is found first (`_sign_change`: two interior omegas, then secant steps),
+    then shrunk by `_refine_root` (inverse interpolation, closing steps, bisection as the
+    safeguard); no omega is evaluated twice. sigma appends each evaluated point (.omega,
+    .growth_rate) to `points`. Raises BracketError when sigma has the same sign all the way
+    to an end of the bracket. The omegas asked for are a deterministic function of the
+    sigmas returned (a resumed search asks for the same ones)."""
+    seen: dict[float, float] = {}
+
+    def cached(w: float) -> float:
+        if w not in seen:
+            seen[w] = sigma(w)
+        return seen[w]
+
+    a, s_a, b, s_b = _sign_change(cached, lo, hi)
+    if s_a == 0.0 or s_b == 0.0:
+        root = a if s_a == 0.0 else b
+        return root, root, root
+    root, a, b = _refine_root(cached, a, s_a, b, s_b, rtol, seen)
+    return root, a, b
 
 
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
