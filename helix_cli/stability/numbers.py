@@ -88,7 +88,7 @@ def point(n_nodes: int, omega_bar: float) -> None:
     unit = time_scale(spec)
     t0 = time.perf_counter()
     pm = spec_period_map(spec, omega_bar / unit, fast=False)   # the finite-difference path
-    p = analyse(pm, transient_periods=10, k=6)
+    p = analyse(pm, transient_periods=20, k=6)
     m = p.multipliers
     print(f"fig7 no wall, N = {n_nodes}, omega_bar = {omega_bar:g}: sigma_bar = "
           f"{p.growth_rate * unit:+.4f}, {pm.steps_per_period} steps per period, orbit "
@@ -104,7 +104,7 @@ def helix(n_nodes: int, lo: float, hi: float) -> None:
     spec = _fig7_no_wall(n_nodes)
     unit = time_scale(spec)
     t0 = time.perf_counter()
-    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=10, fast=False,
+    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=20, fast=False,
                                     warm=False)
     print(f"fig7 no wall, N = {n_nodes}: omega_bar_b = {wb:.2f} +- {err:.2f} "
           f"({len(s.points)} omegas, {s.evaluations} period maps, "
@@ -198,7 +198,7 @@ def floquet(n_nodes: int, omega_bar: float, spp: int, gravity: float) -> None:
         spec.numerics, dt=2.0 * math.pi / omega / spp))
     t0 = time.perf_counter()
     pm = spec_period_map(spec, omega, fast=False)
-    p = analyse(pm, transient_periods=10, k=6)
+    p = analyse(pm, transient_periods=20, k=6)
     exps = p.multipliers.exponents[:4] * unit
     print(f"floquet fig7 no wall, N = {n_nodes}, omega_bar = {omega_bar:g}, "
           f"{pm.steps_per_period} steps per period, g = {gravity:g}: sigma_bar = "
