@@ -1,0 +1,130 @@
+"""Issue 12 item 6: the cost of omega_b by stability, measured in one run of this script.
+
+    python benchmarks/stability_speed.py --baseline [REV]   # fig7's no-wall point, omega_bar in
+        [250, 450]: `python -m helix_cli.stability.numbers fast-helix 100 250 450` on the code
+        of REV (default b3e0400, main before the forcing-term / Ritz / search changes) and on
+        this tree, one after the other; prints both wall times, omega_bar_b and the ratio
+    python benchmarks/stability_speed.py --tau              # the representative rod at
+        D_bar = 0.273: `helix run experiments/validation/omega-b-one.yaml --workers 2` (the
+        adaptive tau-fit) and `helix run experiments/validation/stability-one.yaml` (the same
+        point by stability), fresh databases, elapsed time of each command and the ratio
+    python benchmarks/stability_speed.py --fig7             # `helix run
+        experiments/stability-fig7.yaml --workers 2` (10 points), elapsed time, omega_bar_b
+        and the omegas of each point
+
+Every helix computation runs in a subprocess with one BLAS thread (OPENBLAS_NUM_THREADS=1);
+the machine's load average before and after each command is printed with it, as the timings
+are only comparable on an otherwise idle machine. docs/performance.md quotes the output.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE = "b3e0400"
+ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+
+
+def load() -> str:
+    return open("/proc/loadavg").read().split()[0]
+
+
+def timed(cmd: list[str], cwd: Path, env: dict | None = None) -> tuple[float, str]:
+    """(elapsed seconds, stdout) of cmd; exits when it fails."""
+    before = load()
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, cwd=cwd, env=env or ENV, capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    if out.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stdout}\n{out.stderr}")
+    print(f"  [{' '.join(cmd[-6:])}] {dt:.1f} s, load {before} -> {load()}", flush=True)
+    return dt, out.stdout
+
+
+def fast_helix(tree: Path) -> tuple[float, str]:
+    env = dict(ENV, PYTHONPATH=str(tree))
+    dt, out = timed([sys.executable, "-m", "helix_cli.stability.numbers", "fast-helix", "100",
+                     "250", "450"], tree, env)
+    line = next(ln for ln in out.splitlines() if "omega_bar_b" in ln)
+    return dt, line.strip()
+
+
+def baseline(rev: str) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        wt = Path(tmp) / "baseline"
+        subprocess.run(["git", "worktree", "add", "--detach", str(wt), rev], cwd=ROOT,
+                       check=True, capture_output=True)
+        try:
+            print(f"fig7 no wall, N = 100, bracket [250, 450], target 1e-3: baseline {rev}")
+            t_old, old = fast_helix(wt)
+            print(f"    {old}")
+            print("this tree")
+            t_new, new = fast_helix(ROOT)
+            print(f"    {new}")
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(wt)], cwd=ROOT,
+                           capture_output=True)
+    print(f"omega_b of one point: {t_old:.0f} s -> {t_new:.0f} s ({t_old / t_new:.2f}x faster)")
+
+
+def _groups(db: Path) -> list[tuple]:
+    with sqlite3.connect(db) as c:
+        return c.execute("SELECT wall_distance_ratio, omega_bar_b, omega_bar_b_ci95, omega_b_method "
+                         "FROM group_results ORDER BY wall_distance_ratio").fetchall()
+
+
+def _omegas(db: Path) -> dict:
+    with sqlite3.connect(db) as c:
+        return dict(c.execute("SELECT run_id, count(*) FROM stability_results "
+                              "GROUP BY run_id").fetchall())
+
+
+def helix_run(exp: str, db: Path, workers: int) -> float:
+    cmd = ["helix", "run", str(ROOT / exp), "--db", str(db)]
+    if workers > 1:
+        cmd += ["--workers", str(workers)]
+    return timed(cmd, ROOT)[0]
+
+
+def tau() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        t_tau = helix_run("experiments/validation/omega-b-one.yaml", Path(tmp) / "t.sqlite", 2)
+        g_tau = _groups(Path(tmp) / "t.sqlite")
+        t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite", 1)
+        g_st = _groups(Path(tmp) / "s.sqlite")
+        n_st = _omegas(Path(tmp) / "s.sqlite")
+    print(f"tau-fit (adaptive, --workers 2): {t_tau:.1f} s, groups {g_tau}")
+    print(f"stability (one point, one core): {t_st:.1f} s, groups {g_st}, omegas {n_st}")
+    print(f"stability / tau-fit wall time: {t_st / t_tau:.2f} (issue 12 asks <= 1/3)")
+
+
+def fig7() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        db = Path(tmp) / "f.sqlite"
+        t = helix_run("experiments/stability-fig7.yaml", db, 2)
+        rows, n = _groups(db), _omegas(db)
+    print(f"stability-fig7 (10 points, --workers 2): {t:.0f} s ({t / 60:.1f} min)")
+    for d, w, e, _ in rows:
+        print(f"  D_bar {d}: omega_bar_b {w:.2f} +- {e:.2f}")
+    print(f"  omegas per point: {sorted(n.values())}")
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args[:1] == ["--baseline"]:
+        baseline(args[1] if len(args) > 1 else BASELINE)
+    elif args == ["--tau"]:
+        tau()
+    elif args == ["--fig7"]:
+        fig7()
+    else:
+        print(__doc__)
+        sys.exit(2)
