@@ -23,6 +23,10 @@ docs/analysis.md), at a few omega above omega_b:
    is the linear growth time of one mode from the run's start-up perturbation.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/growth_numbers.py [--dt-factor F] [--local] [N] [OMEGA_BAR ...]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/growth_numbers.py --weight [--wall D_BAR] N OMEGA_BAR...
+
+--weight: the same comparison WITH weight, where only the Floquet analysis applies
+(`main_weight`).
 
 --dt-factor F runs with F times as many steps per period as dt auto (T/100); --local prints
 the mode's amplitude and local growth rate every 0.2 t_bar.
@@ -251,5 +255,73 @@ def analyse_run(mode: Mode, omega: float, t: np.ndarray, a: np.ndarray, tau, len
             "at_tau": at_tau, "amp0": amp0 / length, "w_lab": abs(omega - abs(mode.lam.imag))}
 
 
+def main_weight(argv: list[str]) -> None:
+    """--weight [--wall D_BAR] N OMEGA_BAR...: fig7's point WITH weight (no wall, or the wall
+    at D_BAR), where the unbuckled state is a periodic orbit and no steady shape exists: the
+    growth rate of the leading Floquet multiplier (helix_cli.stability, the runner's
+    analysis) against the growth of the plain run's per-period increments
+    |x((k+1)T) - x(kT)| (the orbit's own offset cancels; the leading pair dominates them in
+    the linear regime, with a modulation at its frequency that the fit over several cycles
+    averages), fitted like `analyse_run` in the linear window; and tau of the run against
+    ln(a_c / |A|) / sigma with one common amplitude a_c."""
+    from helix_cli.stability.floquet import analyse
+    from helix_cli.stability.numbers import _fig7_point
+    from helix_cli.stability.spec import spec_period_map
+
+    dbar = None
+    if "--wall" in argv:
+        i = argv.index("--wall")
+        dbar, argv = argv[i + 1], argv[:i] + argv[i + 2:]
+    n_nodes = int(argv[0])
+    omega_bars = [float(a) for a in argv[1:]]
+    spec = _fig7_point(n_nodes, dbar)
+    unit = time_scale(spec)
+    length = spec.rod.axial_length
+    print(f"fig7 point with weight, D_bar {dbar or 'none'}, N = {n_nodes}; load "
+          f"{open('/proc/loadavg').read().split()[0]}")
+    print("omega_bar | Floquet sigma_bar, |mu|, arg mu | run sigma_bar (periods, window t_bar) "
+          "| tau_bar | |A| / l | |A| e^{sigma_run tau} / l | wall s")
+    rows = []
+    for wb in omega_bars:
+        t0 = time.perf_counter()
+        omega = wb / unit
+        with threadpool_limits(1):
+            point = analyse(spec_period_map(spec, omega), transient_periods=10, k=4)
+            mu = point.multipliers.leading
+            sigma = point.growth_rate
+            t_end = 12.0 / sigma if sigma > 0 else 4.0 * unit
+            periods = int(math.ceil(t_end * omega / (2.0 * math.pi)))
+            t, xs, _, tau, spp = plain_run(spec, omega, periods)
+        inc = np.linalg.norm(np.diff(xs, axis=0).reshape(len(xs) - 1, -1), axis=1)
+        amp = inc / abs(mu - 1.0)                     # |A e^{sigma t_k}| [m], modulated
+        tk = t[:-1]
+        t_min = 0.3 * unit
+        big = np.flatnonzero((amp > 5e-2 * length) & (tk >= t_min))
+        t_hi = tk[big[0]] if big.size else tk[-1]
+        t_lo = max(t_hi - 3.0 / max(sigma, 1e-12), t_min)
+        sel = (tk >= t_lo) & (tk <= t_hi)
+        s_run = float(np.polyfit(tk[sel], np.log(amp[sel]), 1)[0]) if sel.sum() >= 4 \
+            else math.nan
+        amp0 = float(np.median(amp[sel] * np.exp(-s_run * tk[sel]))) / length
+        at_tau = amp0 * math.exp(s_run * tau) if tau else math.nan
+        print(f"{wb:9.1f} | {sigma * unit:+8.3f}, {abs(mu):.5f}, {np.angle(mu):+.4f} | "
+              f"{s_run * unit:+8.3f} ({int(sel.sum())}, {t_lo / unit:.2f}-{t_hi / unit:.2f}) | "
+              f"{tau / unit if tau else float('nan'):6.3f} | {amp0:.2e} | {at_tau:.3f} | "
+              f"{time.perf_counter() - t0:.0f}  ({spp} steps/T)", flush=True)
+        if tau and math.isfinite(at_tau):
+            rows.append((wb, tau / unit, amp0, at_tau, s_run * unit))
+    if len(rows) >= 2:
+        a_c = math.exp(np.mean([math.log(r[3]) for r in rows]))
+        print(f"common amplitude at tau: a_c / l = {a_c:.3f}; tau_bar predicted "
+              f"ln(a_c / |A|) / sigma_bar_run against the run's:")
+        for wb, tau_bar, amp0, _, s_bar in rows:
+            pred = math.log(a_c / amp0) / s_bar
+            print(f"  omega_bar {wb:7.1f}: {pred:6.3f} vs {tau_bar:6.3f} "
+                  f"({100 * (pred / tau_bar - 1):+.1f} %)")
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1:2] == ["--weight"]:
+        main_weight(sys.argv[2:])
+    else:
+        main(sys.argv[1:])

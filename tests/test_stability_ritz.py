@@ -114,3 +114,26 @@ def test_bracketed_root_without_sign_change_names_every_omega():
         search.bracketed_root(sigma, pts, 1.0, 4.0, 1e-3)
     # the secant points below the bracket: the search walks down to its lower end
     assert pts[-1].omega == 1.0 and "sigma(1 rad/s)" in str(err.value), str(err.value)
+
+
+class _WallMap:
+    """P(z) = z - atan(z - 2) (fixed point z = 2; Newton from z = -1 overshoots to 11.5),
+    refusing states with z_0 > 2.5 as the period map refuses a trial state through the wall
+    (the ValueError of the image system)."""
+
+    omega, period, periods, evaluations = 1.0, 2.0 * math.pi, 1, 0
+
+    def __call__(self, z):
+        self.evaluations += 1
+        if z[0] > 2.5:
+            raise ValueError("image system needs every source on the fluid side of the wall")
+        z = np.asarray(z, dtype=float)
+        return z - np.arctan(z - 2.0)
+
+
+def test_finite_difference_shooting_rejects_a_trial_state_it_cannot_integrate():
+    """Found by D_bar = 0.12: scipy's newton_krylov line search tried a state through the
+    wall and the whole search died with the image system's ValueError. Such a trial now
+    counts as a huge residual (the line search backtracks)."""
+    orbit = refine_orbit(_WallMap(), np.array([-1.0, 2.0]), tol=1e-9, products="fd")
+    assert np.all(np.isfinite(orbit.z)) and orbit.z[0] <= 2.5, orbit.z

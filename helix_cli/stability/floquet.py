@@ -124,8 +124,14 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
     if res0 < tol:
         return Orbit(z0, image0, res0, pmap.evaluations - start, True)
     converged = True
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        try:
+            return pmap(z) - z
+        except (ValueError, SimulationError):   # a trial state through the wall: reject it
+            return np.full(z.size, 1e3)
     try:
-        z = newton_krylov(lambda z: pmap(z) - z, z0 + 0.0 * image0, f_tol=tol,
+        z = newton_krylov(residual, z0 + 0.0 * image0, f_tol=tol,
                           maxiter=max_newton, method="lgmres", rdiff=eps,
                           inner_maxiter=40, verbose=False)
     except NoConvergence as exc:
