@@ -141,13 +141,15 @@ def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float
                  rtol: float, seen: dict) -> tuple[float, float, float]:
     """(root, a, b): shrink the sign change [a, b] until b - a <= 2 rtol min(a, b).
     Each step: the root estimate x by inverse quadratic interpolation through a, b and the
-    evaluated omega next nearest to the root (secant when that fails or leaves (a, b));
-    when x is within 2 CLOSE rtol omega of a bracket end, the next omega is that end plus
+    evaluated omega next nearest to the root (secant when that fails or leaves (a, b)); after
+    two evaluations that replaced the same end, the Illinois secant instead (the other end's
+    sigma halved); when x is within 2 CLOSE rtol omega of a bracket end, the next omega is that end plus
     2 CLOSE rtol omega towards x (so that, x being right, the bracket is closed on the other
     side in one evaluation); else x itself, kept rtol omega / 2 inside the bracket; a
     bisection when two steps did not halve the bracket. seen: every evaluated
     {omega: sigma} (updated)."""
     widths = [b - a]
+    moved: list[str] = []            # the bracket end ("a" or "b") each evaluation replaced
     x = a - s_a * (b - a) / (s_b - s_a)
     while True:
         tol = rtol * min(abs(a), abs(b))
@@ -159,6 +161,12 @@ def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float
             iqi = _inverse_interpolation([(a, s_a), (b, s_b), (others[0], seen[others[0]])])
             if a < iqi < b:
                 x = iqi
+        if moved[-2:] in (["b", "b"], ["a", "a"]):
+            # one end replaced twice in a row: interpolation creeps up on the root from that
+            # side (sigma strongly convex); Illinois: the secant with the other end's sigma
+            # halved lands nearer that other end
+            f_a, f_b = (0.5 * s_a, s_b) if moved[-1] == "b" else (s_a, 0.5 * s_b)
+            x = a - f_a * (b - a) / (f_b - f_a)
         if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
             c = 0.5 * (a + b)
         elif x - a <= 2.0 * CLOSE * tol:
@@ -173,8 +181,10 @@ def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float
             return c, c, c
         if (s_c < 0.0) == (s_a < 0.0):
             a, s_a = c, s_c
+            moved.append("a")
         else:
             b, s_b = c, s_c
+            moved.append("b")
         widths.append(b - a)
         x = a - s_a * (b - a) / (s_b - s_a)
 
