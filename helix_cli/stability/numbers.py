@@ -26,9 +26,11 @@ DBAR = fig7's wall.distance_ratio or 'none'; one BLAS thread):
                                                          # recorded map, a tangent product
     python -m helix_cli.stability.numbers fast-point N WBAR [DBAR] [fd]  # sigma_bar at one omega,
                                                          # wall time per phase (fd: old products)
-    python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin]  # omega_bar_b by Brent
-                                                         # (1e-3), wall time per sigma and in all,
-                                                         # min wall gap of each orbit
+    python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin]  # omega_bar_b to 1e-3
+                                                         # (search.py), wall time per sigma and in
+                                                         # all, min wall gap of each orbit
+    python -m helix_cli.stability.numbers plain-gap N WBAR DBAR PERIODS  # the plain run's wall gap
+                                                         # after each period (D_bar = 0.12)
 """
 
 from __future__ import annotations
@@ -391,6 +393,33 @@ def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
         print("  min wall gap of each orbit [r0]:", [round(g, 3) for g in gaps])
 
 
+def plain_gap(n_nodes: int, omega_bar: float, dbar: str, periods: int) -> None:
+    """The plain run (the period map's own stepper from the omega = 0 equilibrium, constant
+    omega) for `periods` clamp periods: the surface gap to the wall at clamp phase 0 after
+    each period, in r0 (does the rod settle into a T-periodic orbit clear of the wall?)."""
+    from helix_cli.physics.fluid.wall import PlaneWall
+    from helix_cli.stability.spec import spec_period_map, time_scale
+
+    _single_blas()
+    spec = _fig7_point(n_nodes, dbar)
+    pm = spec_period_map(spec, omega_bar / time_scale(spec))
+    wall = PlaneWall.from_params(spec.wall)
+    r0 = spec.rod.cross_section_radius
+    gaps = []
+    for _ in range(periods):
+        pm.advance(1)
+        gaps.append((float(np.min(wall.height(pm.rod.positions()))) - r0) / r0)
+    print(f"fig7 D_bar {dbar}, N = {n_nodes}, omega_bar = {omega_bar:g}: wall gap [r0] at clamp "
+          f"phase 0 after each of {periods} periods:")
+    for k in range(0, periods, 10):
+        print(f"  periods {k + 1:4d}-{min(k + 10, periods):4d}: " +
+              " ".join(f"{g:.2f}" for g in gaps[k:k + 10]))
+    mins = [i + 1 for i in range(1, periods - 1)
+            if gaps[i] < gaps[i - 1] and gaps[i] <= gaps[i + 1] and gaps[i] < 1.0]
+    print(f"  local minima below 1 r0 at periods {mins}: "
+          + ", ".join(f"{gaps[i - 1]:.2f}" for i in mins))
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["fast-check"] and len(sys.argv) == 4:
         fast_check(int(sys.argv[2]), float(sys.argv[3]))
@@ -402,6 +431,8 @@ if __name__ == "__main__":
     elif sys.argv[1:2] == ["fast-helix"] and len(sys.argv) in (5, 6, 7):
         fast_helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
                    sys.argv[5] if len(sys.argv) > 5 else None, sys.argv[6:7] == ["spin"])
+    elif sys.argv[1:2] == ["plain-gap"] and len(sys.argv) == 6:
+        plain_gap(int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
     elif sys.argv[1:2] == ["direct"]:
         direct(sys.argv[2:])
     elif sys.argv[1:2] == ["floquet"] and len(sys.argv) == 6:
