@@ -26,9 +26,10 @@ DBAR = fig7's wall.distance_ratio or 'none'; one BLAS thread):
                                                          # recorded map, a tangent product
     python -m helix_cli.stability.numbers fast-point N WBAR [DBAR] [fd]  # sigma_bar at one omega,
                                                          # wall time per phase (fd: old products)
-    python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin]  # omega_bar_b to 1e-3
+    python -m helix_cli.stability.numbers fast-helix N LO HI [DBAR] [spin] [dtF]  # omega_bar_b to 1e-3
                                                          # (search.py), wall time per sigma and in
-                                                         # all, min wall gap of each orbit
+                                                         # all, min wall gap of each orbit; dtF:
+                                                         # F times the steps per period (dt2)
     python -m helix_cli.stability.numbers plain-gap N WBAR DBAR PERIODS  # the plain run's wall gap
                                                          # after each period (D_bar = 0.12)
 """
@@ -367,7 +368,7 @@ def fast_point(n_nodes: int, omega_bar: float, dbar: str | None = None,
 
 
 def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
-               spin: bool = False) -> None:
+               spin: bool = False, steps_factor: int = 1) -> None:
     from helix_cli.stability.spec import critical_omega_bar, time_scale
 
     _single_blas()
@@ -382,10 +383,11 @@ def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
               f"{p.seconds:.1f} s", flush=True)
 
     wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=10,
-                                    on_point=report, **ARNOLDI)
+                                    on_point=report, steps_factor=steps_factor, **ARNOLDI)
     wall = time.perf_counter() - t0
     gaps = [_min_gap(spec, p) for p in s.points] if spec.wall is not None else []
-    print(f"fig7 D_bar {dbar or 'none'}{' spin drag' if spin else ''}, N = {n_nodes}: "
+    print(f"fig7 D_bar {dbar or 'none'}{' spin drag' if spin else ''}, N = {n_nodes}"
+          f"{f', {steps_factor} x the steps per period' if steps_factor > 1 else ''}: "
           f"omega_bar_b = {wb:.2f} +- {err:.2f} ({100 * err / wb:.2f} %), {len(s.points)} omegas, "
           f"{wall:.0f} s wall ({wall / len(s.points):.0f} s per sigma), load "
           f"{open('/proc/loadavg').read().split()[0]}")
@@ -428,9 +430,11 @@ if __name__ == "__main__":
     elif sys.argv[1:2] == ["fast-point"] and len(sys.argv) in (4, 5, 6):
         fast_point(int(sys.argv[2]), float(sys.argv[3]),
                    sys.argv[4] if len(sys.argv) > 4 else None, sys.argv[5:6] == ["fd"])
-    elif sys.argv[1:2] == ["fast-helix"] and len(sys.argv) in (5, 6, 7):
+    elif sys.argv[1:2] == ["fast-helix"] and 5 <= len(sys.argv) <= 8:
+        extra = sys.argv[6:]
+        factor = next((int(a[2:]) for a in extra if re.fullmatch(r"dt\d+", a)), 1)
         fast_helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
-                   sys.argv[5] if len(sys.argv) > 5 else None, sys.argv[6:7] == ["spin"])
+                   sys.argv[5] if len(sys.argv) > 5 else None, "spin" in extra, factor)
     elif sys.argv[1:2] == ["plain-gap"] and len(sys.argv) == 6:
         plain_gap(int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
     elif sys.argv[1:2] == ["direct"]:

@@ -47,14 +47,16 @@ def steps_per_period(spec: SimulationSpec, omega: float, n_nodes: int) -> int:
 
 
 def spec_period_map(spec: SimulationSpec, omega: float, newton_tol: float = 1e-10,
-                    periods: int = 1, fast: bool = True) -> PeriodMap:
+                    periods: int = 1, fast: bool = True, steps_factor: int = 1) -> PeriodMap:
     """PeriodMap of the spec's rod at the constant clamp rate omega [rad/s] (module doc);
     fast: a tangent.TangentPeriodMap (cheap products; not for the rss drag), else the plain
-    PeriodMap (finite differences of the full map)."""
+    PeriodMap (finite differences of the full map); steps_factor: that many times the steps
+    per period of the spec's dt (a time-step convergence check)."""
     num = dataclasses.replace(spec.numerics, newton_tol=min(newton_tol,
                                                             spec.numerics.newton_tol))
     spec = dataclasses.replace(spec, numerics=num, omega=OmegaSchedule(omega))
-    n = steps_per_period(spec, omega, spec.numerics.n_nodes or paper_node_count(spec.rod))
+    n = steps_factor * steps_per_period(spec, omega,
+                                        spec.numerics.n_nodes or paper_node_count(spec.rod))
     run = driver.prepare(spec, dt=2.0 * math.pi / abs(omega) / n)
     if fast and spec.numerics.hydrodynamics != "rss":
         return TangentPeriodMap(run.rod, run.stepper, omega, n, periods)
@@ -65,11 +67,13 @@ def critical_omega_bar(spec: SimulationSpec, lo: float, hi: float, rtol: float =
                        **kwargs) -> tuple[float, float, CriticalSearch]:
     """(omega_bar_b, its uncertainty (half the final bracket), the search) for omega_bar in
     [lo, hi]; kwargs go to search.critical_omega / growth_rate (transient_periods, k, eps, ncv,
-    products, arnoldi_tol, warm, on_point, known); fast=False: the plain PeriodMap."""
+    products, arnoldi_tol, warm, on_point, known); fast=False: the plain PeriodMap;
+    steps_factor: spec_period_map's."""
     unit = time_scale(spec)
     fast = kwargs.pop("fast", True)
-    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast), lo / unit, hi / unit,
-                            rtol=rtol, **kwargs)
+    factor = kwargs.pop("steps_factor", 1)
+    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast, steps_factor=factor),
+                            lo / unit, hi / unit, rtol=rtol, **kwargs)
     return search.omega_b * unit, search.uncertainty * unit, search
 
 
