@@ -87,6 +87,18 @@ def _omegas(db: Path) -> dict:
                               "GROUP BY run_id").fetchall())
 
 
+def _runs(db: Path) -> str:
+    """How the runs of a database spent their time: count, worker seconds (sum, max) and how
+    they ended (runs.stopped)."""
+    with sqlite3.connect(db) as c:
+        n, total, longest = c.execute("SELECT count(*), sum(wall_seconds), max(wall_seconds) "
+                                      "FROM runs WHERE NOT archived").fetchone()
+        ends = c.execute("SELECT coalesce(stopped, status), count(*) FROM runs WHERE NOT "
+                         "archived GROUP BY 1").fetchall()
+    return (f"{n} runs, {total:.0f} s of worker time (longest {longest:.0f} s), ended: "
+            + ", ".join(f"{k} {v}" for k, v in ends))
+
+
 def helix_run(exp: str, db: Path, workers: int) -> float:
     cmd = ["helix", "run", str(ROOT / exp), "--db", str(db)]
     if workers > 1:
@@ -98,6 +110,7 @@ def tau() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         t_tau = helix_run("experiments/validation/omega-b-one.yaml", Path(tmp) / "t.sqlite", 2)
         g_tau = _groups(Path(tmp) / "t.sqlite")
+        print(f"    tau-fit: {_runs(Path(tmp) / 't.sqlite')}")
         t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite", 1)
         g_st = _groups(Path(tmp) / "s.sqlite")
         n_st = _omegas(Path(tmp) / "s.sqlite")
