@@ -260,7 +260,7 @@ def main_weight(argv: list[str]) -> None:
     at D_BAR), where the unbuckled state is a periodic orbit and no steady shape exists: the
     growth rate of the leading Floquet multiplier (helix_cli.stability, the runner's
     analysis) against the growth of the plain run's per-period increments
-    |x((k+1)T) - x(kT)| (the orbit's own offset cancels; the leading pair dominates them in
+    max_i |x_i((k+1)T) - x_i(kT)| (largest node displacement; the orbit's own offset cancels; the leading pair dominates them in
     the linear regime, with a modulation at its frequency that the fit over several cycles
     averages), fitted like `analyse_run` in the linear window; and tau of the run against
     ln(a_c / |A|) / sigma with one common amplitude a_c."""
@@ -292,8 +292,8 @@ def main_weight(argv: list[str]) -> None:
             t_end = 12.0 / sigma if sigma > 0 else 4.0 * unit
             periods = int(math.ceil(t_end * omega / (2.0 * math.pi)))
             t, xs, _, tau, spp = plain_run(spec, omega, periods)
-        inc = np.linalg.norm(np.diff(xs, axis=0).reshape(len(xs) - 1, -1), axis=1)
-        amp = inc / abs(mu - 1.0)                     # |A e^{sigma t_k}| [m], modulated
+        inc = np.max(np.linalg.norm(np.diff(xs, axis=0), axis=2), axis=1)  # largest node's
+        amp = inc / abs(mu - 1.0)              # |A e^{sigma t_k}| [m], modulated by the pair
         tk = t[:-1]
         t_min = 0.3 * unit
         big = np.flatnonzero((amp > 5e-2 * length) & (tk >= t_min))
