@@ -37,13 +37,14 @@ def load() -> str:
     return open("/proc/loadavg").read().split()[0]
 
 
-def timed(cmd: list[str], cwd: Path, env: dict | None = None) -> tuple[float, str]:
-    """(elapsed seconds, stdout) of cmd; exits when it fails."""
+def timed(cmd: list[str], cwd: Path, env: dict | None = None,
+          allowed: tuple[int, ...] = (0,)) -> tuple[float, str]:
+    """(elapsed seconds, stdout) of cmd; exits when its exit code is not in `allowed`."""
     before = load()
     t0 = time.perf_counter()
     out = subprocess.run(cmd, cwd=cwd, env=env or ENV, capture_output=True, text=True)
     dt = time.perf_counter() - t0
-    if out.returncode != 0:
+    if out.returncode not in allowed:
         sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stdout}\n{out.stderr}")
     print(f"  [{' '.join(cmd[-6:])}] {dt:.1f} s, load {before} -> {load()}", flush=True)
     return dt, out.stdout
@@ -99,11 +100,17 @@ def _runs(db: Path) -> str:
             + ", ".join(f"{k} {v}" for k, v in ends))
 
 
-def helix_run(exp: str, db: Path, workers: int) -> float:
+def helix_run(exp: str, db: Path, workers: int, allowed: tuple[int, ...] = (0,)) -> float:
     cmd = ["helix", "run", str(ROOT / exp), "--db", str(db)]
     if workers > 1:
         cmd += ["--workers", str(workers)]
-    return timed(cmd, ROOT)[0]
+    return timed(cmd, ROOT, allowed=allowed)[0]
+
+
+def _failed(db: Path) -> list[tuple]:
+    with sqlite3.connect(db) as c:
+        return c.execute("SELECT wall_distance_ratio, message FROM runs WHERE NOT archived "
+                         "AND status = 'failed'").fetchall()
 
 
 def tau() -> None:
@@ -122,12 +129,14 @@ def tau() -> None:
 def fig7() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         db = Path(tmp) / "f.sqlite"
-        t = helix_run("experiments/stability-fig7.yaml", db, 2)
-        rows, n = _groups(db), _omegas(db)
+        t = helix_run("experiments/stability-fig7.yaml", db, 2, allowed=(0, 1))
+        rows, n, failed = _groups(db), _omegas(db), _failed(db)
     print(f"stability-fig7 (10 points, --workers 2): {t:.0f} s ({t / 60:.1f} min)")
     for d, w, e, _ in rows:
         print(f"  D_bar {d}: omega_bar_b {w:.2f} +- {e:.2f}")
     print(f"  omegas per point: {sorted(n.values())}")
+    for d, msg in failed:
+        print(f"  failed: D_bar {d}: {msg[:300]}")
 
 
 if __name__ == "__main__":
