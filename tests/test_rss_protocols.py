@@ -87,6 +87,7 @@ def no_rendering(monkeypatch):
             monkeypatch.setattr(mod, "save_figure", stub)
 
 
+@pytest.mark.ci_variants("sqlite")
 def test_every_protocol_and_figure_with_rss(repo, db_url, tmp_path, no_rendering):
     cli = CliRunner()
     for name, body in EXPERIMENTS.items():

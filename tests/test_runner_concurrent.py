@@ -18,6 +18,7 @@ from test_cli_subprocess import patched
 POINTS = [300, 310, 320, 330, 340, 350]
 
 
+@pytest.mark.ci_variants("postgresql-3-workers2", "sqlite-3-serial")
 @pytest.mark.parametrize("workers", [1, 2], ids=["serial", "workers2"])
 @pytest.mark.parametrize("n_proc", [3])     # 3 racers cover the 2-process race too
 def test_concurrent_runs_compute_every_point_once(write_exp, db_url, n_proc, workers):

@@ -78,6 +78,8 @@ def children(proc, n_min: int) -> list[int]:
         time.sleep(0.05)
 
 
+@pytest.mark.ci_variants("sqlite-SIGINT-workers2", "postgresql-SIGTERM-workers2",
+                        "sqlite-SIGTERM-serial")
 @pytest.mark.parametrize("sig, code, workers", [
     (signal.SIGTERM, 143, 2), (signal.SIGINT, 130, 2), (signal.SIGTERM, 143, 1)],
     ids=["SIGTERM-workers2", "SIGINT-workers2", "SIGTERM-serial"])
