@@ -206,16 +206,22 @@ def main(argv: list[str]) -> None:
             print_local_rates(mode, t, a, unit, spec.rod.axial_length)
         if tau and math.isfinite(row["at_tau"]):
             rows.append((wb, tau / unit, row["amp0"], row["at_tau"], row["sigma_run"] * unit))
-    if len(rows) >= 2:
-        # one amplitude a_c at which h_bar reaches 0.9 for every omega (geometric mean): then
-        # tau = ln(a_c / |A|) / sigma_run if tau is the linear growth time of the mode
-        a_c = math.exp(np.mean([math.log(r[3]) for r in rows]))
-        print(f"common amplitude at tau: a_c / l = {a_c:.3f}; tau_bar predicted "
-              f"ln(a_c / |A|) / sigma_bar_run against the run's:")
-        for wb, tau_bar, amp0, _, s_bar in rows:
-            pred = math.log(a_c / amp0) / s_bar
-            print(f"  omega_bar {wb:7.1f}: {pred:6.3f} vs {tau_bar:6.3f} "
-                  f"({100 * (pred / tau_bar - 1):+.1f} %)")
+    print_tau_prediction(rows)
+
+
+def print_tau_prediction(rows: list[tuple]) -> None:
+    """rows (omega_bar, tau_bar, |A| / l, |A| e^{sigma tau} / l, sigma_bar_run), two or more:
+    one amplitude a_c at which h_bar reaches 0.9 for every omega (geometric mean); then
+    tau = ln(a_c / |A|) / sigma_run if tau is the linear growth time of the mode."""
+    if len(rows) < 2:
+        return
+    a_c = math.exp(np.mean([math.log(r[3]) for r in rows]))
+    print(f"common amplitude at tau: a_c / l = {a_c:.3f}; tau_bar predicted "
+          f"ln(a_c / |A|) / sigma_bar_run against the run's:")
+    for wb, tau_bar, amp0, _, s_bar in rows:
+        pred = math.log(a_c / amp0) / s_bar
+        print(f"  omega_bar {wb:7.1f}: {pred:6.3f} vs {tau_bar:6.3f} "
+              f"({100 * (pred / tau_bar - 1):+.1f} %)")
 
 
 def print_local_rates(mode: Mode, t: np.ndarray, a: np.ndarray, unit: float,
@@ -310,14 +316,7 @@ def main_weight(argv: list[str]) -> None:
               f"{time.perf_counter() - t0:.0f}  ({spp} steps/T)", flush=True)
         if tau and math.isfinite(at_tau):
             rows.append((wb, tau / unit, amp0, at_tau, s_run * unit))
-    if len(rows) >= 2:
-        a_c = math.exp(np.mean([math.log(r[3]) for r in rows]))
-        print(f"common amplitude at tau: a_c / l = {a_c:.3f}; tau_bar predicted "
-              f"ln(a_c / |A|) / sigma_bar_run against the run's:")
-        for wb, tau_bar, amp0, _, s_bar in rows:
-            pred = math.log(a_c / amp0) / s_bar
-            print(f"  omega_bar {wb:7.1f}: {pred:6.3f} vs {tau_bar:6.3f} "
-                  f"({100 * (pred / tau_bar - 1):+.1f} %)")
+    print_tau_prediction(rows)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ are only comparable on an otherwise idle machine. docs/performance.md quotes the
 from __future__ import annotations
 
 import os
-import re
 import sqlite3
 import subprocess
 import sys

@@ -100,7 +100,7 @@ def test_bracketed_root_meets_its_target_with_few_omegas(root, lo, hi):
     the ends took 9-10 here)."""
     f = lambda w: math.exp((w - 250.0) / 60.0) - math.exp((root - 250.0) / 60.0)  # noqa: E731
     pts, sigma = _count(f)
-    est, a, b = search.bracketed_root(sigma, pts, lo, hi, 1e-3)
+    est, a, b = search.bracketed_root(sigma, lo, hi, 1e-3)
     assert a <= root <= b and a <= est <= b, (a, root, b, est)
     assert b - a <= 2e-3 * root, f"final bracket [{a}, {b}] wider than 2 rtol omega"
     assert f(a) < 0.0 < f(b), "the bracket ends are not evaluated on either side"
@@ -111,7 +111,7 @@ def test_bracketed_root_meets_its_target_with_few_omegas(root, lo, hi):
 def test_bracketed_root_without_sign_change_names_every_omega():
     pts, sigma = _count(lambda w: -1.0 - w)
     with pytest.raises(search.BracketError, match="same sign") as err:
-        search.bracketed_root(sigma, pts, 1.0, 4.0, 1e-3)
+        search.bracketed_root(sigma, 1.0, 4.0, 1e-3)
     # the secant points below the bracket: the search walks down to its lower end
     assert pts[-1].omega == 1.0 and "sigma(1 rad/s)" in str(err.value), str(err.value)
 

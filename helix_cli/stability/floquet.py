@@ -416,9 +416,11 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
         # the finite differences of the full map are the reference: redo this omega with them
         orbit = refine_orbit(pmap, orbit.z, tol=orbit_tol, products="fd")
         products, eps = "fd", None
-    mult = None
+    mult, spent = None, 0
     if ritz and _use_tangent(pmap, products):
+        p0 = pmap.products
         mult = ritz_multipliers(pmap, orbit, k=k, eps=eps)
+        spent = pmap.products - p0 if mult is None else 0   # a Ritz check that failed
     if mult is None:
         mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
                                    tol=arnoldi_tol)
@@ -428,6 +430,6 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
         rod = pmap.rod
         seed = (rod.q.copy(), rod.v.copy(), rod.frames.copy(), pmap.omega)
     return StabilityPoint(pmap.omega, mult, orbit, periods,
-                          {"orbit": orbit.evaluations, "arnoldi": mult.products,
+                          {"orbit": orbit.evaluations, "arnoldi": mult.products + spent,
                            "orbit_products": orbit.products, "transient": periods},
                           seed, time.perf_counter() - t0)

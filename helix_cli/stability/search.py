@@ -189,15 +189,14 @@ def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float
         x = a - s_a * (b - a) / (s_b - s_a)
 
 
-def bracketed_root(sigma: Callable[[float], float], points: list, lo: float, hi: float,
+def bracketed_root(sigma: Callable[[float], float], lo: float, hi: float,
                    rtol: float) -> tuple[float, float, float]:
     """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] to the relative precision rtol
     and the final bracket, the closest evaluated omegas on either side of the root, with
     b_hi - b_lo <= 2 rtol omega (the uncertainty, half the bracket, is at most rtol omega).
     A sign change is found first (`_sign_change`: two interior omegas, then secant steps),
     then shrunk by `_refine_root` (inverse interpolation, closing steps, bisection as the
-    safeguard); no omega is evaluated twice. sigma appends each evaluated point (.omega,
-    .growth_rate) to `points`. Raises BracketError when sigma has the same sign all the way
+    safeguard); no omega is evaluated twice. Raises BracketError when sigma has the same sign all the way
     to an end of the bracket. The omegas asked for are a deterministic function of the
     sigmas returned (a resumed search asks for the same ones)."""
     seen: dict[float, float] = {}
@@ -246,5 +245,5 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         points.append(p)
         return p.growth_rate
 
-    root, b_lo, b_hi = bracketed_root(sigma, points, lo, hi, rtol)
+    root, b_lo, b_hi = bracketed_root(sigma, lo, hi, rtol)
     return CriticalSearch(root, b_lo, b_hi, points)

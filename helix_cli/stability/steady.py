@@ -579,7 +579,7 @@ def critical_omega_direct(problem_at: Callable[[float], RotatingFrameProblem], l
         points.append(p)
         return p.growth_rate
 
-    root, b_lo, b_hi = bracketed_root(sigma, points, lo, hi, rtol)
+    root, b_lo, b_hi = bracketed_root(sigma, lo, hi, rtol)
     return DirectSearch(root, b_lo, b_hi, points, time.perf_counter() - t0)
 
 
