@@ -12,6 +12,9 @@ gives a `Backend`: one executor session, replaced when it breaks. A Backend
   broke(exc)      whether a future's exception means that
   close(abort)    ends it; abort: cancel, terminate the workers, stop the Manager
   capacity        how many tasks it runs at once (the coordinator claims no more rows)
+  nests           True when a task may start helper processes of its own (pool only: a
+                  stability point alone then evaluates several omegas at once, using the
+                  slots no queued run takes; a Dask worker's processes are daemonic)
   remote          True when a worker's start event names the host and pid that own a row
 
 Serial: the Task runs in this process at submit(); its events reach `handle` at once.
@@ -38,6 +41,7 @@ Handle = Callable[[tuple], None]
 
 
 class Backend:
+    nests = False
     remote = False
     capacity = 1
 
@@ -108,6 +112,7 @@ class PoolBackend(Backend):
         self.manager.start(child_init)
         self.chan = self.manager.Queue()
         self.capacity = workers
+        self.nests = True        # its workers may start helper processes (OmegaPool)
         self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                          initializer=worker_init)
         self._lost: str | None = None

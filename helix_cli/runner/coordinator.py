@@ -171,7 +171,9 @@ class Coordinator:
         self.log(f"run {old} [{pl.label()}]: {why}; retrying it as run {rid}")
         return True
 
-    def task(self, p: PlannedRun, solver: Solver) -> Task:
+    def task(self, p: PlannedRun, solver: Solver, spare: int = 1) -> Task:
+        """The Task of run p; spare: the backend's worker slots p may use (a stability point
+        then evaluates that many omegas per search step, runner/stability.py OmegaPool)."""
         job = None
         if p.plan.protocol_kind == "stability":
             from helix_cli.runner.stability import StabilityJob
@@ -179,7 +181,8 @@ class Coordinator:
             if known:
                 self.log(f"run {p.run_id} [{p.plan.label()}]: {len(known)} evaluated omega(s) "
                          "taken over from earlier attempts (not computed again)")
-            job = StabilityJob(p.plan.point, tuple(known), self.stability)
+            job = StabilityJob(p.plan.point, tuple(known), self.stability,
+                               parallel=max(1, int(spare)))
         return Task(p.run_id, p.plan.spec, solver, p.plan.scales, self.opts.sample_batch,
                     self.opts.commit_seconds, self.opts.heartbeat_seconds, stability=job)
 
@@ -196,6 +199,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
         backend = conn.open(coord.handle, 1 if alone is not None else None)
         coord.remote = backend.remote
         inflight: dict = {}
+        slots: dict = {}                # future -> worker slots its task uses
         unsent: list[PlannedRun] = []   # claimed, but the pool broke before it took them
         broken: str | None = None
         try:
@@ -204,8 +208,14 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                     p = batch.pop(0)
                     queue.remove(p)
                     if coord.claim(p):
+                        # a stability point may use the slots no queued run will take
+                        spare = (backend.capacity - sum(slots.values()) - len(batch)
+                                 if getattr(backend, "nests", False) else 1)
                         try:
-                            inflight[backend.submit(coord.task(p, solver))] = p
+                            task = coord.task(p, solver, spare)
+                            fut = backend.submit(task)
+                            inflight[fut] = p
+                            slots[fut] = task.stability.parallel if task.stability else 1
                         except Exception as exc:  # noqa: BLE001 - a pool that broke meanwhile
                             if not backend.broke(exc):
                                 raise
@@ -231,6 +241,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                             continue
                         wr = WorkerResult(p.run_id, "failed", message=describe(exc))
                     del inflight[fut]
+                    slots.pop(fut, None)
                     if wr.rows or wr.snaps:
                         coord.data(p.run_id, wr.rows, wr.snaps)
                     if wr.stab_rows:

@@ -33,6 +33,7 @@ class StabilityJob:
     known: tuple = ()
     analyse: Callable | None = None
     kwargs: dict = field(default_factory=dict)
+    parallel: int = 1                  # omegas per search step (OmegaPool below when > 1)
 
 
 def point_omega_b(point, on_point=None, known=None, **kwargs):
@@ -63,6 +64,46 @@ class KnownPoint:
                    {"stored": int(n)} if isinstance(n, int) else dict(n or {}))
 
 
+class OmegaPool:
+    """The helper processes of one stability run that evaluates several omegas per search
+    step (search.critical_omega's executor): `workers` spawned processes with the pool
+    workers' initializer (one BLAS thread, Ctrl-C ignored, exit when this process is gone:
+    worker.watch_parent), started on entry and ended on exit; on an exception (a failed
+    point, Ctrl-C, SIGTERM turned into an exception) they are terminated at once rather than
+    waited for. workers 0: no processes, `executor` None."""
+
+    def __init__(self, workers: int):
+        self.workers = max(0, int(workers))
+        self.executor = None
+
+    def __enter__(self) -> "OmegaPool":
+        if self.workers > 0:
+            import concurrent.futures as cf
+            import multiprocessing as mp
+
+            from helix_cli.runner.worker import worker_init
+            self.executor = cf.ProcessPoolExecutor(self.workers, mp.get_context("spawn"),
+                                                   initializer=worker_init)
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        ex, self.executor = self.executor, None
+        if ex is None:
+            return
+        if kind is None:
+            ex.shutdown(wait=True)
+            return
+        procs = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.kill()
+
+
 def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:
     """Run the job's analysis; emit(row) (a stability_results row, store/repository.py
     stability_row) after each newly evaluated omega, with its wall time. Returns the result:
@@ -81,7 +122,10 @@ def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> di
         emit(row)
 
     known = {float(k.omega): KnownPoint.of(k) for k in job.known}
-    res = analyse(job.point, on_point=on_point, known=known, **job.kwargs)
+    with OmegaPool(job.parallel - 1) as pool:
+        extra = {} if pool.executor is None else {"executor": pool.executor,
+                                                  "parallel": job.parallel}
+        res = analyse(job.point, on_point=on_point, known=known, **job.kwargs, **extra)
     search = res.search
     return {"omega_b": float(res.omega_b), "omega_b_err": float(res.omega_b_err),
             "omega_bar_b": float(res.omega_bar_b), "omega_bar_b_err": float(res.omega_bar_b_err),

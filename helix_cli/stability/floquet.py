@@ -391,7 +391,8 @@ def warm_start(pmap, seed: tuple) -> None:
 def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = None,
             orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
             arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
-            warm_periods: int = 2, ritz: bool = True) -> StabilityPoint:
+            warm_periods: int = 2, ritz: bool = True, ritz_tol: float = RITZ_TOL
+            ) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
     the shooting refinement and the leading multipliers at the orbit.
 
@@ -419,7 +420,7 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
     mult, spent = None, 0
     if ritz and _use_tangent(pmap, products):
         p0 = pmap.products
-        mult = ritz_multipliers(pmap, orbit, k=k, eps=eps)
+        mult = ritz_multipliers(pmap, orbit, k=k, tol=ritz_tol, eps=eps)
         spent = pmap.products - p0 if mult is None else 0   # a Ritz check that failed
     if mult is None:
         mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,

@@ -382,7 +382,7 @@ def fast_helix(n_nodes: int, lo: float, hi: float, dbar: str | None = None,
               f"  orbit residual {p.orbit.residual:.1e}  work {p.evaluations}  "
               f"{p.seconds:.1f} s", flush=True)
 
-    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3, transient_periods=10,
+    wb, err, s = critical_omega_bar(spec, lo, hi, rtol=1e-3,  
                                     on_point=report, steps_factor=steps_factor, **ARNOLDI)
     wall = time.perf_counter() - t0
     gaps = [_min_gap(spec, p) for p in s.points] if spec.wall is not None else []

@@ -13,6 +13,7 @@ at most rtol omega_b.
 
 from __future__ import annotations
 
+from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -214,10 +215,111 @@ def bracketed_root(sigma: Callable[[float], float], lo: float, hi: float,
     return root, a, b
 
 
+def _batch_sign_change(evaluate: Callable[[list[float]], None], seen: dict, lo: float,
+                       hi: float, width: int) -> tuple[float, float]:
+    """(a, b): neighbouring evaluated omegas with sigmas of opposite signs (or one zero).
+    The first batch: `width` omegas splitting [lo, hi] evenly (the thirds for width 2, as
+    `_sign_change`); while every sigma has the same sign, a batch of `width` omegas past the
+    end where |sigma| is smaller, spaced by the secant's step through the two evaluated omegas
+    there (at least a twelfth of the bracket), up to the end of the bracket."""
+    span, step = hi - lo, (hi - lo) / 12.0
+    evaluate([lo + i * span / (width + 1) for i in range(1, width + 1)])
+    while True:
+        pts = sorted(seen.items())
+        for (wa, sa), (wb, sb) in zip(pts, pts[1:]):
+            if sa * sb <= 0.0:
+                return wa, wb
+        up = abs(pts[-1][1]) <= abs(pts[0][1])
+        (w1, s1), (w2, s2) = (pts[-2], pts[-1]) if up else (pts[1], pts[0])
+        end = hi if up else lo
+        if (end - w2) * (1 if up else -1) <= 0.0:
+            told = ", ".join(f"sigma({w:g} rad/s) = {s:.4g} 1/s" for w, s in pts)
+            raise BracketError(f"the growth rate has the same sign at every omega evaluated in "
+                               f"the bracket [{lo:g}, {hi:g}] rad/s, up to the end the secant "
+                               f"points to: {told}")
+        slope = (s2 - s1) / (w2 - w1)
+        reach = abs(s2 / slope) if slope != 0.0 and slope * s2 * (1 if up else -1) < 0.0 \
+            else abs(end - w2)
+        gap = max(step, reach)
+        sign = 1.0 if up else -1.0
+        batch = [w2 + sign * i * gap for i in range(1, width + 1)]
+        batch = [min(hi, w) if up else max(lo, w) for w in batch]
+        evaluate(list(dict.fromkeys(batch)))
+
+
+def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float, hi: float,
+                 rtol: float, width: int) -> tuple[float, float, float]:
+    """bracketed_root with `width` omegas per step, for evaluating them at the same time:
+    (root, b_lo, b_hi) with b_hi - b_lo <= 2 rtol omega. evaluate_many(omegas) returns their
+    sigmas (in order). A sign change as `_batch_sign_change`, then each step places its
+    batch around the root estimate x (inverse quadratic interpolation through the bracket's
+    ends and the evaluated omega nearest x, else the secant): `width` omegas spread evenly over
+    x +- delta, delta = max(CLOSE rtol omega, e) with e half the distance between the secant's
+    and the interpolation's estimates (that distance bounds the cruder one's error; half of
+    it did best on test functions, 4.1 steps on average over 78 roots and shapes; a quarter of
+    the bracket when there is no third point), at most a quarter of the bracket; the batch is
+    moved inside the bracket so that it stays a margin (rtol omega / 2, or up to a twentieth
+    of the bracket) away from its ends, where a sigma would tell little. If x is within CLOSE rtol omega of the root, the batch closes the bracket in
+    one step. A bisection-like batch (evenly over the bracket) when two steps did not halve
+    it. Deterministic in the sigmas returned, like bracketed_root; no omega evaluated twice."""
+    if width < 2:
+        return bracketed_root(lambda w: evaluate_many([w])[0], lo, hi, rtol)
+    seen: dict[float, float] = {}
+
+    def evaluate(ws: list[float]) -> None:
+        new = [w for w in dict.fromkeys(ws) if w not in seen]
+        for w, s in zip(new, evaluate_many(new)):
+            seen[w] = s
+
+    a, b = _batch_sign_change(evaluate, seen, lo, hi, width)
+    widths = [b - a]
+    while True:
+        s_a, s_b = seen[a], seen[b]
+        if s_a == 0.0 or s_b == 0.0:
+            root = a if s_a == 0.0 else b
+            return root, root, root
+        secant = a - s_a * (b - a) / (s_b - s_a)
+        tol = rtol * min(abs(a), abs(b))
+        if b - a <= 2.0 * tol:
+            return min(max(secant, a), b), a, b
+        x, iqi = secant, None
+        others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - secant))
+        if others and len({s_a, s_b, seen[others[0]]}) == 3:
+            iqi = _inverse_interpolation([(a, s_a), (b, s_b), (others[0], seen[others[0]])])
+            iqi = iqi if a < iqi < b else None
+        if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or iqi is None:
+            # a bisection-like batch; without a third point, the secant's estimate and the
+            # batch splitting the bracket (the bracket at least halves)
+            batch = [a + i * (b - a) / (width + 1) for i in range(1, width + 1)]
+            if iqi is None:
+                batch[min(range(width), key=lambda i: abs(batch[i] - secant))] = \
+                    min(max(secant, a + 0.5 * tol), b - 0.5 * tol)
+            batch = [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch]
+        else:
+            x = iqi
+            delta = min(max(CLOSE * tol, 0.5 * abs(iqi - secant)), 0.25 * (b - a))
+            margin = max(0.5 * tol, min(delta, 0.05 * (b - a)))
+            x = min(max(x, a + margin + delta), b - margin - delta)
+            batch = [x - delta + 2.0 * delta * i / (width - 1) for i in range(width)]
+        evaluate(batch)
+        inside = sorted(w for w in seen if a <= w <= b)
+        changes = [(wl, wr) for wl, wr in zip(inside, inside[1:]) if seen[wl] * seen[wr] <= 0.0]
+        a, b = min(changes, key=lambda c: abs(0.5 * (c[0] + c[1]) - x))
+        widths.append(b - a)
+
+
+def remote_growth_rate(build: Callable, omega: float, seed: tuple | None,
+                       kwargs: dict) -> StabilityPoint:
+    """growth_rate in another process (critical_omega's executor): `build` must pickle (e.g.
+    spec.SpecPeriodMaps); seed: the start point's orbit state (StabilityPoint.seed) or None."""
+    start = StabilityPoint(float("nan"), None, None, 0, seed=seed) if seed is not None else None
+    return growth_rate(build, omega, start=start, **kwargs)
+
+
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
                    on_point: Callable[[StabilityPoint], None] | None = None,
-                   known: dict | None = None, warm: bool = True,
-                   **kwargs) -> CriticalSearch:
+                   known: dict | None = None, warm: bool = True, executor=None,
+                   parallel: int = 1, **kwargs) -> CriticalSearch:
     """omega_b in [lo, hi] [rad/s] to the relative precision rtol; kwargs go to growth_rate.
     lo < hi. Raises BracketError when sigma(lo) and sigma(hi) have the same sign.
 
@@ -231,19 +333,40 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         point without a `seed` (e.g. read back from a database) cannot be continued from, so
         the next new omega then starts with the full transient.
     warm: each omega after the first starts from the orbit of the nearest evaluated omega
-        (floquet.warm_start) instead of a full transient from the initial state."""
+        (floquet.warm_start) instead of a full transient from the initial state.
+    parallel, executor: `parallel` omegas per search step (batched_root), the first computed
+        here and the others submitted to `executor` (a concurrent.futures executor with
+        parallel - 1 workers; `build` must then pickle); a broken executor (a dead worker
+        process) is dropped and its omegas computed here. parallel 1: bracketed_root, one
+        omega at a time."""
     points: list[StabilityPoint] = []
     known = dict(known or {})
 
-    def sigma(omega: float) -> float:
-        p = _lookup(known, omega)
-        if p is None:
-            start = nearest_seeded(points, omega) if warm else None
-            p = growth_rate(build, omega, start=start, **kwargs)
+    def evaluate_many(omegas: list[float]) -> list[float]:
+        nonlocal executor
+        found = {w: _lookup(known, w) for w in omegas}
+        todo = [w for w in omegas if found[w] is None]
+        starts = {w: nearest_seeded(points, w) if warm else None for w in todo}
+        futures = {}
+        if executor is not None:
+            for w in todo[1:]:
+                seed = starts[w].seed if starts[w] is not None else None
+                futures[w] = executor.submit(remote_growth_rate, build, w, seed, kwargs)
+        for w in todo:
+            p = None
+            if w in futures:
+                try:
+                    p = futures[w].result()
+                except BrokenExecutor:
+                    executor = None
+            if p is None:
+                p = growth_rate(build, w, start=starts[w], **kwargs)
+            found[w] = p
             if on_point is not None:
                 on_point(p)
-        points.append(p)
-        return p.growth_rate
+        points.extend(found[w] for w in omegas)
+        return [found[w].growth_rate for w in omegas]
 
-    root, b_lo, b_hi = bracketed_root(sigma, lo, hi, rtol)
+    width = max(1, int(parallel)) if executor is not None else 1
+    root, b_lo, b_hi = batched_root(evaluate_many, lo, hi, rtol, width)
     return CriticalSearch(root, b_lo, b_hi, points)

@@ -63,6 +63,45 @@ def spec_period_map(spec: SimulationSpec, omega: float, newton_tol: float = 1e-1
     return PeriodMap(run.rod, run.stepper, omega, n, periods)
 
 
+@dataclass(frozen=True)
+class SpecPeriodMaps:
+    """build(omega) for search.critical_omega: spec_period_map(spec, omega, fast=fast,
+    steps_factor=steps_factor); a picklable object (unlike a lambda) so that the omegas of one
+    search can be evaluated in other processes."""
+
+    spec: SimulationSpec
+    fast: bool = True
+    steps_factor: int = 1
+
+    def __call__(self, omega: float) -> PeriodMap:
+        return spec_period_map(self.spec, omega, fast=self.fast, steps_factor=self.steps_factor)
+
+
+ORBIT_TOL_PER_TARGET = 1e-2
+RITZ_TOL_PER_TARGET = 1e-1
+COLD_TRANSIENT_PERIODS = 5
+
+
+def search_tolerances(target: float) -> dict:
+    """floquet.analyse's tolerances for omega_b to the relative precision `target`
+    (orbit_tolerance; ritz_tol = RITZ_TOL_PER_TARGET * target: the Ritz residual bounds sigma's
+    error by ritz_tol / T, sigma_bar by 6e-3 at fig7's points for the default target, a tenth
+    of what omega_b to 1e-3 needs) and the transient before the first shooting,
+    COLD_TRANSIENT_PERIODS (5: at fig7's D_bar = 0.273 point 3, 5 and 10 periods led to the
+    same shooting work and sigma_bar to 4e-5; 1 needed one Newton step more)."""
+    return {"orbit_tol": orbit_tolerance(target), "ritz_tol": RITZ_TOL_PER_TARGET * target,
+            "transient_periods": COLD_TRANSIENT_PERIODS}
+
+
+def orbit_tolerance(target: float) -> float:
+    """The shooting tolerance (max |P(z) - z|, scaled state) for omega_b to the relative
+    precision `target`: ORBIT_TOL_PER_TARGET * target (1e-5 for the default 1e-3). An orbit
+    error r moves |mu| by about r (docs/analysis.md: at fig7's D_bar = 0.273 point, r = 3.6e-6
+    moved sigma_bar by 3e-4, |mu| by 5e-6), while omega_b to 1e-3 needs sigma_bar to ~5e-2
+    there (|mu| to ~1e-3): 100 times the effect of the orbit error."""
+    return ORBIT_TOL_PER_TARGET * target
+
+
 def critical_omega_bar(spec: SimulationSpec, lo: float, hi: float, rtol: float = 1e-3,
                        **kwargs) -> tuple[float, float, CriticalSearch]:
     """(omega_bar_b, its uncertainty (half the final bracket), the search) for omega_bar in
@@ -70,10 +109,9 @@ def critical_omega_bar(spec: SimulationSpec, lo: float, hi: float, rtol: float =
     products, arnoldi_tol, warm, on_point, known); fast=False: the plain PeriodMap;
     steps_factor: spec_period_map's."""
     unit = time_scale(spec)
-    fast = kwargs.pop("fast", True)
-    factor = kwargs.pop("steps_factor", 1)
-    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast, steps_factor=factor),
-                            lo / unit, hi / unit, rtol=rtol, **kwargs)
+    build = SpecPeriodMaps(spec, kwargs.pop("fast", True), kwargs.pop("steps_factor", 1))
+    kwargs = {**search_tolerances(rtol), **kwargs}
+    search = critical_omega(build, lo / unit, hi / unit, rtol=rtol, **kwargs)
     return search.omega_b * unit, search.uncertainty * unit, search
 
 
@@ -112,9 +150,9 @@ def point_omega_b(point, on_point=None, known=None, **kwargs) -> StabilityResult
     if getattr(p, "kind", None) != "stability":
         raise ValueError(f"point_omega_b needs a protocol of kind 'stability', got {p.kind!r}")
     spec = point_spec(point)
-    fast = kwargs.pop("fast", True)
-    search = critical_omega(lambda w: spec_period_map(spec, w, fast=fast), p.omega_lo, p.omega_hi,
-                            rtol=p.target, on_point=on_point, known=known, **kwargs)
+    kwargs = {**search_tolerances(p.target), **kwargs}
+    search = critical_omega(SpecPeriodMaps(spec, kwargs.pop("fast", True)), p.omega_lo,
+                            p.omega_hi, rtol=p.target, on_point=on_point, known=known, **kwargs)
     unit = time_scale(spec)
     return StabilityResult(search.omega_b, search.uncertainty, search.omega_b * unit,
                            search.uncertainty * unit, search)
