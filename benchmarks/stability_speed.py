@@ -6,8 +6,9 @@
         this tree, one after the other; prints both wall times, omega_bar_b and the ratio
     python benchmarks/stability_speed.py --tau              # the representative rod at
         D_bar = 0.273: `helix run experiments/validation/omega-b-one.yaml --workers 2` (the
-        adaptive tau-fit) and `helix run experiments/validation/stability-one.yaml` (the same
-        point by stability), fresh databases, elapsed time of each command and the ratio
+        adaptive tau-fit) and `helix run experiments/validation/stability-one.yaml --workers 2`
+        (the same point by stability: a point alone evaluates two omegas per search step),
+        fresh databases, elapsed time of each command and the ratio
     python benchmarks/stability_speed.py --fig7             # `helix run
         experiments/stability-fig7.yaml --workers 2` (10 points), elapsed time, omega_bar_b
         and the omegas of each point
@@ -117,11 +118,13 @@ def tau() -> None:
         t_tau = helix_run("experiments/validation/omega-b-one.yaml", Path(tmp) / "t.sqlite", 2)
         g_tau = _groups(Path(tmp) / "t.sqlite")
         print(f"    tau-fit: {_runs(Path(tmp) / 't.sqlite')}")
-        t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite", 1)
+        t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite", 2)
         g_st = _groups(Path(tmp) / "s.sqlite")
         n_st = _omegas(Path(tmp) / "s.sqlite")
+        print(f"    stability: {_runs(Path(tmp) / 's.sqlite')}")
     print(f"tau-fit (adaptive, --workers 2): {t_tau:.1f} s, groups {g_tau}")
-    print(f"stability (one point, one core): {t_st:.1f} s, groups {g_st}, omegas {n_st}")
+    print(f"stability (one point, --workers 2: two omegas per search step): {t_st:.1f} s, "
+          f"groups {g_st}, omegas {n_st}")
     print(f"stability / tau-fit wall time: {t_st / t_tau:.2f} (issue 12 asks <= 1/3)")
 
 
@@ -130,7 +133,12 @@ def fig7() -> None:
         db = Path(tmp) / "f.sqlite"
         t = helix_run("experiments/stability-fig7.yaml", db, 2, allowed=(0, 1))
         rows, n, failed = _groups(db), _omegas(db), _failed(db)
-    print(f"stability-fig7 (10 points, --workers 2): {t:.0f} s ({t / 60:.1f} min)")
+        runs = _runs(db)
+        with sqlite3.connect(db) as c:
+            per = c.execute("SELECT wall_distance_ratio, round(wall_seconds, 1) FROM runs "
+                            "WHERE NOT archived ORDER BY id").fetchall()
+    print(f"stability-fig7 (10 points, --workers 2): {t:.0f} s ({t / 60:.1f} min); {runs}")
+    print(f"  seconds per point (D_bar, s): {per}")
     for d, w, e, _ in rows:
         print(f"  D_bar {d}: omega_bar_b {w:.2f} +- {e:.2f}")
     print(f"  omegas per point: {sorted(n.values())}")

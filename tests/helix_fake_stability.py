@@ -8,6 +8,9 @@ search is scipy's brentq on the bracket of the point's protocol to its target, l
 helix_cli.stability.search.critical_omega: deterministic, so a resumed search asks for the
 same omegas. Omegas in `known` are not evaluated; on_point gets every new one. The bracket
 raises a BracketError-like ValueError when sigma has one sign at both ends.
+With an `executor` (the runner's OmegaPool, given to a point that runs alone with spare worker
+slots), sigma at the bracket's top end is computed there, in another process, while this one
+computes the bottom end.
 HELIX_FAKE_STAB_SLEEP: seconds per evaluated omega (kill tests); HELIX_FAKE_STAB_LOG: a file
 that gets one line "pid omega" per evaluated omega (race and resume tests).
 """
@@ -108,7 +111,16 @@ def analyse(point, on_point=None, known=None, **kwargs) -> FakeResult:
         return q.growth_rate
 
     lo, hi = p.omega_lo, p.omega_hi
-    s_lo, s_hi = sigma(lo), sigma(hi)
+    executor = kwargs.get("executor")
+    if executor is not None and hi not in known:
+        remote = executor.submit(_evaluate, point, hi)
+        s_lo = sigma(lo)
+        known[hi] = remote.result()
+        if on_point is not None:
+            on_point(known[hi])
+    else:
+        s_lo = sigma(lo)
+    s_hi = sigma(hi)
     if s_lo * s_hi > 0:
         raise ValueError(f"the growth rate has the same sign at both ends of the bracket: "
                          f"sigma({lo:g} rad/s) = {s_lo:.4g} 1/s, sigma({hi:g} rad/s) = "

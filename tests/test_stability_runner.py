@@ -119,6 +119,45 @@ def test_helix_run_stability_with_two_workers(write_exp, db_url):
     _check_stored(db_url)
 
 
+def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlite_url,
+                                                                 tmp_path):
+    """One point, --workers 2: the point's worker gets an OmegaPool of one helper process (the
+    coordinator's spare slot); the fake computes the bracket's top end there. Two points: no
+    spare slot, each worker computes its point alone."""
+    one = STAB_YAML.replace("[0.2, 0.342]", "[0.342]")
+    log = tmp_path / "omegas.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(log))
+    r = subprocess.run(patched("run", write_exp(one), "--db", sqlite_url, "--workers", 2),
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    _check_stored(sqlite_url, n_points=1)
+    pids = [pid for pid, _ in _log_omegas(log)]
+    counts = sorted(pids.count(pid) for pid in set(pids))
+    assert counts == [1, len(pids) - 1], f"one point with a spare worker: omegas per process " \
+        f"{counts}, want one by the helper (the bracket's top end) and the rest by the worker"
+    for pid in set(pids):
+        assert not _alive(pid), f"process {pid} still alive after helix run returned"
+    two = tmp_path / "two.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(two))
+    url2 = sqlite_url.replace(".sqlite", "-2.sqlite")
+    r = subprocess.run(patched("run", write_exp(STAB_YAML), "--db", url2, "--workers", 2),
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    _check_stored(url2)
+    per_pid = {}
+    for pid, w in _log_omegas(two):
+        per_pid.setdefault(pid, []).append(w)
+    assert len(per_pid) <= 2, f"two points on two workers used {len(per_pid)} processes"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 def test_stability_bracket_without_a_sign_change_fails_the_point(write_exp, sqlite_url):
     path = write_exp(STAB_YAML.replace("min: 250, max: 450", "min: 350, max: 450"))
     r = CliRunner().invoke(app, ["run", str(path), "--db", sqlite_url], obj=OBJ)

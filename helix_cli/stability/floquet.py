@@ -137,6 +137,8 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
     except NoConvergence as exc:
         z = np.asarray(exc.args[0])
         converged = False
+    except ValueError:           # "Jacobian inversion yielded zero vector": the inner solve
+        z, converged = z0, False  # broke down (seen at D_bar = 0.12 below omega_bar = 150)
     image = pmap(z)
     res = float(np.max(np.abs(image - z)))
     if res > res0:                                      # keep the better of the two

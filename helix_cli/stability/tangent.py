@@ -57,6 +57,7 @@ from helix_cli.physics.rod.rod import FrameState
 from helix_cli.stability.periodmap import PeriodMap
 
 DRAG_MODES = ("linear", "rebuild")
+REPLAY = 2     # base Newton updates replayed per perturbed step, then chords (class doc)
 
 
 @dataclass
@@ -97,6 +98,12 @@ def _extrapolated(dv: list):
     return dv[-1] - dv[-2]
 
 
+def _row_scale(x: np.ndarray) -> np.ndarray:
+    """basis_matrix's Voronoi row scaling V / mean V (N,) at positions x (N, 3)."""
+    v = voronoi_lengths(x)
+    return v / np.mean(v)
+
+
 class _FrozenDrag:
     """The drag of a perturbed step in drag='linear' mode: f(x) = -R_k (x - x~_k)/dt - dRu."""
 
@@ -114,13 +121,18 @@ class TangentPeriodMap(PeriodMap):
     drag: 'linear' | 'rebuild'; pinned: after the replayed updates, chord iterations on the
     pinned residual until the update is below rtol times the perturbation (at most max_chord;
     module doc: needed when the base converged in fewer updates than the perturbation needs).
+    replay: how many of the base step's Newton updates are replayed (None: all) before the
+    chord iterations; at fig7's D_bar = 0.273 point (omega_bar = 364.2, 3.4 updates per base
+    step) a product with replay 2 differs from the full replay by 1.4e-6 of |J d| (replay 3:
+    1.2e-6, 1: 1.3e-6 with 2.1 chords per step, 0: 3.7e-6; forward differences against central
+    ones: 2e-6) and is 11-19 % cheaper, so 2 is the default (scratch measurement of session 7).
     Counters besides PeriodMap's: `products` (jvp calls), `chord_iterations`,
     `chord_unconverged` (perturbed steps that hit max_chord), `fallback_steps`.
     """
 
     def __init__(self, rod, stepper, omega: float, steps_per_period: int, periods: int = 1,
                  drag: str = "linear", rtol: float = 1e-6, max_chord: int = 8,
-                 pinned: bool = True):
+                 pinned: bool = True, replay: int | None = REPLAY):
         super().__init__(rod, stepper, omega, steps_per_period, periods)
         if drag not in DRAG_MODES:
             raise ValueError(f"drag must be one of {DRAG_MODES}, got {drag!r}")
@@ -128,7 +140,7 @@ class TangentPeriodMap(PeriodMap):
         self.rtol, self.max_chord = float(rtol), int(max_chord)
         self.products = self.chord_iterations = self.chord_unconverged = 0
         self.fallback_steps = 0
-        self.replay, self.pinned = None, bool(pinned)  # replay: None = every base update
+        self.replay, self.pinned = replay, bool(pinned)  # replay: None = every base update
         self.trajectory: Trajectory | None = None
         self._drag = next((f for f in stepper.forces if isinstance(f, HydrodynamicDrag)), None)
         self._linear = (drag == "linear" and self._drag is not None
@@ -241,7 +253,13 @@ class TangentPeriodMap(PeriodMap):
         corr, _ = la.lapack.dpotrs(cho[0], ac.T @ (u - ac @ fstar))
         fstar = fstar + corr
         r = u - ac @ fstar
-        return {"u": u, "fstar": fstar, "r": r, "atr": res.A.T @ r, "x": xk}
+        model = self._drag.model
+        b0 = basis_matrix(xk.shape[0], model.basis, model.reduced_ratio, model.n_reduced)
+        atr = res.A.T @ r
+        f = res.left @ fstar
+        return {"u": u, "fstar": fstar, "r": r, "atr": atr, "x": xk, "b0": b0,
+                "f": f, "af": res.A @ f, "b0f": b0 @ fstar.reshape(-1, 3),
+                "b0t_atr": atr.reshape(-1, 3), "scale": _row_scale(xk)}
 
     def _drag_correction(self, rec: StepRecord, dx: np.ndarray) -> np.ndarray:
         """dR[dx] u_k (N, 3) [N] (module doc), dx (N, 3) [m]."""
@@ -252,22 +270,14 @@ class TangentPeriodMap(PeriodMap):
         if size == 0.0:
             return np.zeros_like(x)
         h = 1e-8 * self.length / size              # forward differences of A: O(h), O(eps/h)
-        b0 = basis_matrix(n, model.basis, model.reduced_ratio, model.n_reduced)
-
-        def row_scale(xx):
-            v = voronoi_lengths(xx)
-            return v / np.mean(v)
-
-        da = model.geometry(x + h * dx)
-        da -= res.A
-        da *= 1.0 / h
-        ds = (row_scale(x + h * dx) - row_scale(x)) / h
-        fstar, r, atr = data["fstar"], data["r"], data["atr"]
-        f = res.left @ fstar                                  # C F* (3N,)
-        b0f = b0 @ fstar.reshape(-1, 3)                       # (N, 3)
-        dcf = (ds[:, None] * b0f).reshape(-1)                 # dC F*
-        dmf = da @ f + res.A @ dcf                            # dM F*
-        dmtr = res.left.T @ (da.T @ r) + (b0.T @ (ds[:, None] * atr.reshape(n, 3))).reshape(-1)
+        xp = x + h * dx
+        b0, f, r = data["b0"], data["f"], data["r"]           # f = C F* (3N,)
+        gaf, gar = model.geometry_apply(xp, [f, r])           # A(x + h dx) f, r (A = A^T)
+        ds = (_row_scale(xp) - data["scale"]) / h
+        dcf = (ds[:, None] * data["b0f"]).reshape(-1)         # dC F*
+        dmf = (gaf - data["af"]) / h + res.A @ dcf            # dM F*, dA = (A(x + h dx) - A) / h
+        dmtr = (res.left.T @ ((gar - data["atr"]) / h)
+                + (b0.T @ (ds[:, None] * data["b0t_atr"])).reshape(-1))
         rhs = -(res._ac.T @ dmf) + dmtr
         dfstar, _ = la.lapack.dpotrs(res._cho[0], rhs)
         return (dcf + res.left @ dfstar).reshape(n, 3)

@@ -26,7 +26,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from helix_cli.physics.fluid.inversion import Resistance, resistance_operator
-from helix_cli.physics.fluid.lsbt import geometry_matrix, voronoi_lengths
+from helix_cli.physics.fluid.lsbt import geometry_apply, geometry_matrix, voronoi_lengths
 from helix_cli.physics.fluid.rss import DirectResistance, blob_size, mobility_matrix, rss_resistance
 from helix_cli.physics.fluid.rft import lighthill_coefficients, rft_blocks
 from helix_cli.physics.fluid.wall import PlaneWall
@@ -72,6 +72,12 @@ class LSBTModel:
         return geometry_matrix(x, self.viscosity, self.rod_radius, self.wall,
                                self_image=self.self_image, local_term=self.local_term,
                                image_floor=self.image_floor)
+
+    def geometry_apply(self, x: np.ndarray, vectors: list) -> list:
+        """[A(x) v for v in vectors] (3N,) without assembling A (lsbt.geometry_apply)."""
+        return geometry_apply(x, vectors, self.viscosity, self.rod_radius, self.wall,
+                              self_image=self.self_image, local_term=self.local_term,
+                              image_floor=self.image_floor)
 
     def build(self, x: np.ndarray) -> Resistance:
         return resistance_operator(self.geometry(x), self.basis, self.reduced_ratio,

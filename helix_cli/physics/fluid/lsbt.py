@@ -209,6 +209,74 @@ def _pair_blocks(xt, s, with_wall, self_image, a4):
             a4[p, 2, q, 1] = a4[q, 1, p, 2]
 
 
+@njit(cache=True, error_model="numpy")
+def _pair_apply(xt, s, with_wall, self_image, v, out):
+    """out[m] (N, 3) += A' v[m] for the off-local part A' of A (the blocks of `_pair_blocks`,
+    wall frame) and the vectors v (M, N, 3), without assembling A': the components c_ij (i <= j) of one row q of
+    pairs into a buffer as `_pair_blocks` does, then A'[q, i, p, j] = c_ij(q, p) and, for
+    i < j, A'[p, j, q, i] = c_ij(q, p) applied to v (inner loops over p vectorize)."""
+    n = xt.shape[1]
+    buf = np.empty((6, n))
+    for q in range(n):
+        if with_wall:
+            for p in range(n):
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, True, False)
+                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+            if not self_image:
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, q, s, True, True)
+                buf[0, q], buf[1, q], buf[2, q] = b0, b1, b2
+                buf[3, q], buf[4, q], buf[5, q] = b3, b4, b5
+        else:
+            for p in range(n):
+                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, False, False)
+                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+        for m in range(v.shape[0]):
+            o0 = 0.0
+            o1 = 0.0
+            o2 = 0.0
+            vq0, vq1 = v[m, q, 0], v[m, q, 1]
+            for p in range(n):
+                o0 += buf[0, p] * v[m, p, 0] + buf[1, p] * v[m, p, 1] + buf[2, p] * v[m, p, 2]
+                o1 += buf[3, p] * v[m, p, 1] + buf[4, p] * v[m, p, 2]
+                o2 += buf[5, p] * v[m, p, 2]
+                out[m, p, 1] += buf[1, p] * vq0
+                out[m, p, 2] += buf[2, p] * vq0 + buf[4, p] * vq1
+            out[m, q, 0] += o0
+            out[m, q, 1] += o1
+            out[m, q, 2] += o2
+
+
+def geometry_apply(x: np.ndarray, vectors: list, mu: float, r0: float,
+                   wall: PlaneWall | None = None, self_image: bool = True,
+                   local_term: str = "consistent", image_floor: float = 0.0) -> list:
+    """[A(x) v for v in vectors] (each (3N,)) with A = geometry_matrix(x, ...) (same
+    arguments), without assembling A when the compiled kernels are on (`_pair_apply` plus
+    the local blocks); else, or below an image floor, by geometry_matrix."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    xi = x if wall is None else wall.to_wall_frame(x)
+    xt = np.ascontiguousarray(xi.T)
+    floored = wall is not None and image_floor > 0.0 and np.min(xt[2]) < image_floor
+    if not kernels.ENABLED or floored:
+        a = geometry_matrix(x, mu, r0, wall, self_image, local_term, image_floor)
+        return [a @ v for v in vectors]
+    if wall is not None:
+        _check_heights(xt[2])
+    rot = None if wall is None or wall.is_canonical else wall.rotation
+    local = local_blocks(xi, mu, r0, local_term)
+    s = 1.0 / (8.0 * math.pi * mu)
+    vw = np.array([np.asarray(v, dtype=float).reshape(n, 3) for v in vectors])
+    if rot is not None:
+        vw = np.ascontiguousarray(vw @ rot)
+    acc = np.einsum("qij,mqj->mqi", local, vw)
+    _pair_apply(xt, s, wall is not None, bool(self_image), vw, acc)
+    if rot is not None:
+        acc = acc @ rot.T
+    return [a.reshape(-1) for a in acc]
+
+
 def geometry_matrix(x: np.ndarray, mu: float, r0: float, wall: PlaneWall | None = None,
                     self_image: bool = True, local_term: str = "consistent",
                     image_floor: float = 0.0) -> np.ndarray:
