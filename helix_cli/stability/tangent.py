@@ -57,7 +57,7 @@ from helix_cli.physics.rod.rod import FrameState
 from helix_cli.stability.periodmap import PeriodMap
 
 DRAG_MODES = ("linear", "rebuild")
-REPLAY = 2     # base Newton updates replayed per perturbed step, then chords (class doc)
+REPLAY = None  # base Newton updates replayed per perturbed step (None: all; class doc)
 
 
 @dataclass
@@ -121,11 +121,12 @@ class TangentPeriodMap(PeriodMap):
     drag: 'linear' | 'rebuild'; pinned: after the replayed updates, chord iterations on the
     pinned residual until the update is below rtol times the perturbation (at most max_chord;
     module doc: needed when the base converged in fewer updates than the perturbation needs).
-    replay: how many of the base step's Newton updates are replayed (None: all) before the
-    chord iterations; at fig7's D_bar = 0.273 point (omega_bar = 364.2, 3.4 updates per base
-    step) a product with replay 2 differs from the full replay by 1.4e-6 of |J d| (replay 3:
-    1.2e-6, 1: 1.3e-6 with 2.1 chords per step, 0: 3.7e-6; forward differences against central
-    ones: 2e-6) and is 11-19 % cheaper, so 2 is the default (scratch measurement of session 7).
+    replay: how many of the base step's Newton updates are replayed (None, the default: all)
+    before the chord iterations. Fewer is cheaper but not safe: at fig7's D_bar = 0.273 point,
+    omega_bar = 364.2, replay 2 differed from the full replay by 1.4e-6 of |J d| and was
+    11-19 % cheaper, but at omega_bar = 466.7 (the top third of a 200-600 bracket, 5 transient
+    periods from rest) its chord iterations diverged to NaN in the first shooting solve, and
+    replay 3 left 9 perturbed steps unconverged (the full replay: none; session 7).
     Counters besides PeriodMap's: `products` (jvp calls), `chord_iterations`,
     `chord_unconverged` (perturbed steps that hit max_chord), `fallback_steps`.
     """
