@@ -142,3 +142,15 @@ def test_remote_growth_rate_warm_starts_from_a_seed(monkeypatch):
                    "kwargs": {"orbit_tol": 1e-5}}
     search.remote_growth_rate(LinearMap, 3.0, None, {})
     assert got["seed"] is None
+
+
+def test_gmres_refuses_a_product_that_is_not_finite():
+    import numpy as np
+
+    from helix_cli.stability.floquet import gmres_arnoldi
+
+    b = np.ones(5)
+    with pytest.raises(FloatingPointError, match="not finite"):
+        gmres_arnoldi(lambda v: np.full(5, np.nan), b, 1e-6)
+    x, basis, hess = gmres_arnoldi(lambda v: 0.5 * v, b, 1e-10)
+    assert np.allclose(x, b / (0.5 - 1.0)), x

@@ -104,6 +104,20 @@ class SerialConnection:
 
 
 # -------------------------------------------------------------------------- pool
+def abort_process_pool(ex: cf.ProcessPoolExecutor) -> None:
+    """End a ProcessPoolExecutor now: cancel what has not started, SIGTERM its processes,
+    SIGKILL those still alive after 5 s."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.kill()
+
+
 class PoolBackend(Backend):
     def __init__(self, handle: Handle, workers: int):
         ctx = mp.get_context("spawn")
@@ -150,15 +164,7 @@ class PoolBackend(Backend):
             if not abort:
                 self.ex.shutdown(wait=True)
             else:
-                procs = list((getattr(self.ex, "_processes", None) or {}).values())
-                self.ex.shutdown(wait=False, cancel_futures=True)
-                for proc in procs:
-                    if proc.is_alive():
-                        proc.terminate()
-                for proc in procs:
-                    proc.join(timeout=5)
-                    if proc.is_alive():
-                        proc.kill()
+                abort_process_pool(self.ex)
         finally:
             try:
                 self.manager.shutdown()

@@ -92,16 +92,9 @@ class OmegaPool:
             return
         if kind is None:
             ex.shutdown(wait=True)
-            return
-        procs = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.kill()
+        else:
+            from helix_cli.runner.backends import abort_process_pool
+            abort_process_pool(ex)
 
 
 def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:

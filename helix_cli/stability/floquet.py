@@ -165,7 +165,7 @@ def gmres_arnoldi(jmul, b: np.ndarray, rtol: float, max_size: int = 120
     (x, basis, hessenberg) with J basis[:, :m] = basis @ hessenberg (Arnoldi, modified
     Gram-Schmidt with one re-orthogonalization). jmul(v) = J v. Stops when the residual is
     below rtol |b|, at max_size products, or at a breakdown (an invariant subspace: then the
-    solve is exact in it)."""
+    solve is exact in it). Raises FloatingPointError when a product is not finite."""
     n = b.size
     beta = float(np.linalg.norm(b))
     basis = np.zeros((n, max_size + 1))
@@ -174,6 +174,8 @@ def gmres_arnoldi(jmul, b: np.ndarray, rtol: float, max_size: int = 120
     m, y = 0, np.zeros(0)
     for j in range(max_size):
         w = np.asarray(jmul(basis[:, j]), dtype=float)
+        if not np.all(np.isfinite(w)):
+            raise FloatingPointError("a Jacobian product of the period map is not finite")
         for _ in range(2):
             h = basis[:, :j + 1].T @ w
             w -= basis[:, :j + 1] @ h
@@ -211,7 +213,10 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
         norm = float(np.linalg.norm(f))
         rtol = forcing_term(norm, previous, tol, n)
         previous = norm
-        dz, basis, hess = gmres_arnoldi(lambda d: pmap.jvp(d, eps), -f, rtol)
+        try:
+            dz, basis, hess = gmres_arnoldi(lambda d: pmap.jvp(d, eps), -f, rtol)
+        except FloatingPointError:     # analyse then refines this omega by finite differences
+            break
         krylov = Krylov(basis, hess, z.copy())
         lam, improved = 1.0, False
         for _ in range(5):

@@ -13,6 +13,7 @@ at most rtol omega_b.
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass, field
 from typing import Callable
@@ -136,6 +137,30 @@ def _inverse_interpolation(pts: list[tuple[float, float]]) -> float:
                 term *= sj / (sj - si)
         x += term
     return x
+
+
+def _quadratic_root(pts: list[tuple[float, float]], a: float, b: float) -> float | None:
+    """The root in (a, b) of the parabola sigma(omega) through the three points pts
+    [(omega, sigma)], or None (none or two there). Unlike the inverse interpolation it
+    stays right where sigma has a minimum next to the bracket (sigma(omega) is then not
+    invertible): at fig7's D_bar = 0.273 point sigma_bar is -1.88, -2.04, -1.67 at
+    omega_bar = 333, 343, 352."""
+    (w0, s0), (w1, s1), (w2, s2) = pts
+    d01 = (s1 - s0) / (w1 - w0)
+    d12 = (s2 - s1) / (w2 - w1)
+    c2 = (d12 - d01) / (w2 - w0)                          # Newton's divided differences
+    c1 = d01 - c2 * (w0 + w1)
+    c0 = s0 - w0 * (d01 - c2 * w1)
+    if c2 == 0.0:
+        roots = [-c0 / c1] if c1 != 0.0 else []
+    else:
+        disc = c1 * c1 - 4.0 * c2 * c0
+        if disc < 0.0:
+            return None
+        q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))
+        roots = [q / c2] + ([c0 / q] if q != 0.0 else [])
+    inside = [r for r in roots if a < r < b]
+    return inside[0] if len(inside) == 1 else None
 
 
 def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float, s_b: float,
@@ -284,9 +309,8 @@ def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float,
             return min(max(secant, a), b), a, b
         x, iqi = secant, None
         others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - secant))
-        if others and len({s_a, s_b, seen[others[0]]}) == 3:
-            iqi = _inverse_interpolation([(a, s_a), (b, s_b), (others[0], seen[others[0]])])
-            iqi = iqi if a < iqi < b else None
+        if others:
+            iqi = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
         if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or iqi is None:
             # a bisection-like batch; without a third point, the secant's estimate and the
             # batch splitting the bracket (the bracket at least halves)
