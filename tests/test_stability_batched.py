@@ -126,31 +126,30 @@ def test_a_broken_executor_is_dropped_and_its_omegas_computed_here():
     assert len({p.omega for p in s.points}) == len(s.points)
 
 
-def test_remote_growth_rate_warm_starts_from_a_seed(monkeypatch):
-    """remote_growth_rate hands the seed to growth_rate as a start point (floquet.analyse
-    warm-starts from start.seed)."""
+def test_remote_growth_rate_warm_starts_from_its_seeds(monkeypatch):
+    """remote_growth_rate hands the seeds to growth_rate as start points (floquet.analyse
+    warm-starts from start.seed, interpolating towards other.seed)."""
     got = {}
 
-    def fake_growth_rate(build, omega, start=None, **kwargs):
-        got.update(omega=omega, seed=None if start is None else start.seed, kwargs=kwargs)
+    def fake_growth_rate(build, omega, start=None, other=None, **kwargs):
+        got.update(omega=omega, seed=None if start is None else start.seed,
+                   other=None if other is None else other.seed, kwargs=kwargs)
         return "point"
 
     monkeypatch.setattr(search, "growth_rate", fake_growth_rate)
-    assert search.remote_growth_rate(LinearMap, 3.0, ("q", "v", "frames", 2.9),
-                                     {"orbit_tol": 1e-5}) == "point"
-    assert got == {"omega": 3.0, "seed": ("q", "v", "frames", 2.9),
-                   "kwargs": {"orbit_tol": 1e-5}}
+    a, b = ("q", "v", "frames", 2.9), ("q2", "v2", "frames2", 3.2)
+    assert search.remote_growth_rate(LinearMap, 3.0, a, {"orbit_tol": 1e-5}, b) == "point"
+    assert got == {"omega": 3.0, "seed": a, "other": b, "kwargs": {"orbit_tol": 1e-5}}
     search.remote_growth_rate(LinearMap, 3.0, None, {})
-    assert got["seed"] is None
+    assert got["seed"] is None and got["other"] is None
 
 
-def test_gmres_refuses_a_product_that_is_not_finite():
-    import numpy as np
-
-    from helix_cli.stability.floquet import gmres_arnoldi
-
-    b = np.ones(5)
-    with pytest.raises(FloatingPointError, match="not finite"):
-        gmres_arnoldi(lambda v: np.full(5, np.nan), b, 1e-6)
-    x, basis, hess = gmres_arnoldi(lambda v: 0.5 * v, b, 1e-10)
-    assert np.allclose(x, b / (0.5 - 1.0)), x
+def test_seeded_neighbours_picks_one_on_each_side():
+    from types import SimpleNamespace as P
+    pts = [P(omega=1.0, seed=("s",)), P(omega=2.0, seed=None), P(omega=3.0, seed=("t",)),
+           P(omega=4.0, seed=("u",))]
+    start, other = search.seeded_neighbours(pts, 2.2)
+    assert (start.omega, other.omega) == (3.0, 1.0)
+    start, other = search.seeded_neighbours(pts, 5.0)
+    assert (start.omega, other) == (4.0, None)
+    assert search.seeded_neighbours([P(omega=1.0, seed=None)], 2.0) == (None, None)

@@ -150,6 +150,36 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
     assert len(per_pid) <= 2, f"two points on two workers used {len(per_pid)} processes"
 
 
+def test_sigkill_of_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqlite_url,
+                                                                  tmp_path):
+    """SIGKILL the coordinator while a lone point runs with its OmegaPool helper: the worker
+    and the helper both end (each watches its parent), and the rerun resumes the point."""
+    psutil = pytest.importorskip("psutil")
+    path = write_exp(STAB_YAML.replace("[0.2, 0.342]", "[0.342]"))
+    log = tmp_path / "omegas.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.3", HELIX_FAKE_STAB_LOG=str(log))
+    proc = subprocess.Popen(patched("run", path, "--db", sqlite_url, "--workers", 2),
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    while _count(sqlite_url, "SELECT count(*) FROM stability_results") < 3:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
+        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
+        time.sleep(0.05)
+    tree = psutil.Process(proc.pid).children(recursive=True)
+    helpers = {pid for pid, _ in _log_omegas(log)}
+    assert len(helpers) == 2, f"omegas computed by {helpers}: want the worker and a helper"
+    assert helpers <= {c.pid for c in tree}, (helpers, [c.pid for c in tree])
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    gone, alive = psutil.wait_procs(tree, timeout=30)
+    assert not alive, f"processes left after the coordinator's SIGKILL: {alive}"
+    r = subprocess.run(patched("run", path, "--db", sqlite_url, "--workers", 2), env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    assert "taken over from earlier attempts" in r.stderr, r.stderr[-3000:]
+    _check_stored(sqlite_url, n_points=1)
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

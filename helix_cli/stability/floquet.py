@@ -395,16 +395,37 @@ def warm_start(pmap, seed: tuple) -> None:
     pmap._set_chart()
 
 
+def interpolated_start(pmap, seed_a: tuple, seed_b: tuple) -> None:
+    """Put on the map's rod the orbit state interpolated linearly in omega between two
+    neighbouring omegas' orbits (their seeds, StabilityPoint.seed) at the map's omega: z_a
+    and z_b in the chart of seed_a (z's velocity block, v T / l, is the same for a state
+    turning with the clamp at any omega), z = z_a + s (z_b - z_a), s = (omega - omega_a) /
+    (omega_b - omega_a). At fig7's D_bar = 0.273 point, between the orbits at omega_bar =
+    316.7 and 383.3, it saves one Newton step of the shooting at omega_bar = 345 and 360
+    against starting from the nearer orbit (11.7 -> 8.2 s and 9.8 -> 7.3 s; sigma_bar equal
+    to 4e-3, within the orbit tolerance; session 7)."""
+    warm_start(pmap, seed_a)
+    z_a = pmap.state()
+    q, v, frames, omega_b = seed_b
+    rod = pmap.rod
+    rod.frames = frames.copy()
+    rod.set_state(q.copy(), v * (pmap.omega / omega_b))
+    z_b = pmap.state()
+    s = (pmap.omega - seed_a[3]) / (omega_b - seed_a[3])
+    pmap.load(z_a + s * (z_b - z_a))
+
+
 def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = None,
             orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
             arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
-            warm_periods: int = 2, ritz: bool = True, ritz_tol: float = RITZ_TOL
-            ) -> StabilityPoint:
+            warm_periods: int = 2, ritz: bool = True, ritz_tol: float = RITZ_TOL,
+            other: StabilityPoint | None = None) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
     the shooting refinement and the leading multipliers at the orbit.
 
     start: a StabilityPoint of a nearby omega with a `seed`: the transient then starts from
-    its orbit (warm_start) and lasts `warm_periods`. products, eps: refine_orbit /
+    its orbit (warm_start) and lasts `warm_periods`; other: a second one on the other side of
+    omega, the start then interpolated between the two orbits (interpolated_start). products, eps: refine_orbit /
     leading_multipliers; arnoldi_tol: ARPACK's tolerance. With products 'auto' on a
     TangentPeriodMap, an orbit the tangent shooting does not converge is refined again, and
     its multipliers taken, with finite differences of the full map (those maps are counted in
@@ -414,7 +435,10 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
     t0 = time.perf_counter()
     periods = transient_periods
     if start is not None and start.seed is not None:
-        warm_start(pmap, start.seed)
+        if other is not None and other.seed is not None and hasattr(pmap, "load"):
+            interpolated_start(pmap, start.seed, other.seed)
+        else:
+            warm_start(pmap, start.seed)
         periods = warm_periods
     pmap.advance(periods)
     orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps, products=products)

@@ -54,18 +54,31 @@ class CriticalSearch:
 
 def growth_rate(build: Callable, omega: float, transient_periods: int = 10, k: int = 6,
                 eps: float | None = None, ncv: int | None = None,
-                start: StabilityPoint | None = None, **kwargs) -> StabilityPoint:
-    """The stability of the periodic orbit at omega (module doc). start: a neighbouring
-    point to continue from (floquet.analyse); kwargs go to floquet.analyse (products,
-    arnoldi_tol, orbit_tol, warm_periods)."""
+                start: StabilityPoint | None = None, other: StabilityPoint | None = None,
+                **kwargs) -> StabilityPoint:
+    """The stability of the periodic orbit at omega (module doc). start (and other, on the
+    other side of omega): neighbouring points to continue from (floquet.analyse); kwargs go
+    to floquet.analyse (products, arnoldi_tol, orbit_tol, ritz_tol, warm_periods)."""
     return analyse(build(omega), transient_periods=transient_periods, k=k, eps=eps, ncv=ncv,
-                   start=start, **kwargs)
+                   start=start, other=other, **kwargs)
 
 
 def nearest_seeded(points, omega: float) -> StabilityPoint | None:
     """The point closest to omega that carries an orbit state to continue from, or None."""
     seeded = [p for p in points if getattr(p, "seed", None) is not None]
     return min(seeded, key=lambda p: abs(p.omega - omega)) if seeded else None
+
+
+def seeded_neighbours(points, omega: float) -> tuple:
+    """(start, other) for floquet.analyse: the seeded point nearest omega and, when there
+    is one on the other side of omega, the nearest seeded point there (the start is then
+    interpolated between their orbits), else None."""
+    start = nearest_seeded(points, omega)
+    if start is None:
+        return None, None
+    side = [p for p in points if getattr(p, "seed", None) is not None
+            and (p.omega - omega) * (start.omega - omega) < 0.0]
+    return start, (min(side, key=lambda p: abs(p.omega - omega)) if side else None)
 
 
 KNOWN_RTOL = 1e-7
@@ -332,12 +345,17 @@ def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float,
         widths.append(b - a)
 
 
+def _seeded(seed: tuple | None) -> StabilityPoint | None:
+    """A stand-in StabilityPoint that carries only an orbit state (analyse's start/other)."""
+    return None if seed is None else StabilityPoint(seed[3], None, None, 0, seed=seed)
+
+
 def remote_growth_rate(build: Callable, omega: float, seed: tuple | None,
-                       kwargs: dict) -> StabilityPoint:
+                       kwargs: dict, other: tuple | None = None) -> StabilityPoint:
     """growth_rate in another process (critical_omega's executor): `build` must pickle (e.g.
-    spec.SpecPeriodMaps); seed: the start point's orbit state (StabilityPoint.seed) or None."""
-    start = StabilityPoint(float("nan"), None, None, 0, seed=seed) if seed is not None else None
-    return growth_rate(build, omega, start=start, **kwargs)
+    spec.SpecPeriodMaps); seed, other: the start points' orbit states (StabilityPoint.seed)
+    or None."""
+    return growth_rate(build, omega, start=_seeded(seed), other=_seeded(other), **kwargs)
 
 
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
@@ -357,7 +375,9 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         point without a `seed` (e.g. read back from a database) cannot be continued from, so
         the next new omega then starts with the full transient.
     warm: each omega after the first starts from the orbit of the nearest evaluated omega
-        (floquet.warm_start) instead of a full transient from the initial state.
+        (floquet.warm_start), or from the orbits of the nearest evaluated omegas on either side
+        interpolated (floquet.interpolated_start), instead of a full transient from the
+        initial state.
     parallel, executor: `parallel` omegas per search step (batched_root), the first computed
         here and the others submitted to `executor` (a concurrent.futures executor with
         parallel - 1 workers; `build` must then pickle); a broken executor (a dead worker
@@ -370,12 +390,13 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         nonlocal executor
         found = {w: _lookup(known, w) for w in omegas}
         todo = [w for w in omegas if found[w] is None]
-        starts = {w: nearest_seeded(points, w) if warm else None for w in todo}
+        starts = {w: seeded_neighbours(points, w) if warm else (None, None) for w in todo}
         futures = {}
         if executor is not None:
             for w in todo[1:]:
-                seed = starts[w].seed if starts[w] is not None else None
-                futures[w] = executor.submit(remote_growth_rate, build, w, seed, kwargs)
+                seeds = [p.seed if p is not None else None for p in starts[w]]
+                futures[w] = executor.submit(remote_growth_rate, build, w, seeds[0], kwargs,
+                                             seeds[1])
         for w in todo:
             p = None
             if w in futures:
@@ -384,7 +405,7 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
                 except BrokenExecutor:
                     executor = None
             if p is None:
-                p = growth_rate(build, w, start=starts[w], **kwargs)
+                p = growth_rate(build, w, start=starts[w][0], other=starts[w][1], **kwargs)
             found[w] = p
             if on_point is not None:
                 on_point(p)
