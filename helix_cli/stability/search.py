@@ -8,7 +8,8 @@ change from two interior omegas of the bracket (secant steps outwards while ther
 then shrinks it (inverse interpolation, steps that close the bracket, bisection as the
 safeguard) to the relative precision `rtol`; the uncertainty
 reported is half the final bracket, the closest evaluated omegas on either side of the root,
-at most rtol omega_b.
+at most rtol omega_b. `batched_root` does the same with several omegas per step, for a search
+whose omegas are evaluated at the same time (critical_omega's executor).
 """
 
 from __future__ import annotations
@@ -289,17 +290,18 @@ def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float,
                  rtol: float, width: int) -> tuple[float, float, float]:
     """bracketed_root with `width` omegas per step, for evaluating them at the same time:
     (root, b_lo, b_hi) with b_hi - b_lo <= 2 rtol omega. evaluate_many(omegas) returns their
-    sigmas (in order). A sign change as `_batch_sign_change`, then each step places its
-    batch around the root estimate x (inverse quadratic interpolation through the bracket's
-    ends and the evaluated omega nearest x, else the secant): `width` omegas spread evenly over
-    x +- delta, delta = max(CLOSE rtol omega, e) with e half the distance between the secant's
-    and the interpolation's estimates (that distance bounds the cruder one's error; half of
-    it did best on test functions, 4.1 steps on average over 78 roots and shapes; a quarter of
-    the bracket when there is no third point), at most a quarter of the bracket; the batch is
-    moved inside the bracket so that it stays a margin (rtol omega / 2, or up to a twentieth
-    of the bracket) away from its ends, where a sigma would tell little. If x is within CLOSE rtol omega of the root, the batch closes the bracket in
-    one step. A bisection-like batch (evenly over the bracket) when two steps did not halve
-    it. Deterministic in the sigmas returned, like bracketed_root; no omega evaluated twice."""
+    sigmas (in order). A sign change as `_batch_sign_change`; then each step places its batch
+    around the root estimate x, the root in the bracket of the parabola through its ends and
+    the evaluated omega nearest the secant's root (`_quadratic_root`): `width` omegas evenly
+    over x +- delta, delta = max(CLOSE rtol omega, e), e half the distance between the
+    parabola's and the secant's roots (that distance bounds the cruder one's error; half of
+    it did best on the test functions of tests/test_stability_batched.py), at most a quarter
+    of the bracket, the batch moved so that it stays a margin (rtol omega / 2, up to a
+    twentieth of the bracket) inside the bracket's ends. A right estimate closes the bracket
+    in one step. Without a parabola root (no third point, or none in the bracket): the
+    secant's root and a batch splitting the bracket; a bisection-like batch when two steps did
+    not halve the bracket. Deterministic in the sigmas returned, like bracketed_root; no omega
+    is evaluated twice. width 1: bracketed_root itself."""
     if width < 2:
         return bracketed_root(lambda w: evaluate_many([w])[0], lo, hi, rtol)
     seen: dict[float, float] = {}
@@ -320,21 +322,21 @@ def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float,
         tol = rtol * min(abs(a), abs(b))
         if b - a <= 2.0 * tol:
             return min(max(secant, a), b), a, b
-        x, iqi = secant, None
+        x, quad = secant, None
         others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - secant))
         if others:
-            iqi = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
-        if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or iqi is None:
+            quad = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
+        if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or quad is None:
             # a bisection-like batch; without a third point, the secant's estimate and the
             # batch splitting the bracket (the bracket at least halves)
             batch = [a + i * (b - a) / (width + 1) for i in range(1, width + 1)]
-            if iqi is None:
+            if quad is None:
                 batch[min(range(width), key=lambda i: abs(batch[i] - secant))] = \
                     min(max(secant, a + 0.5 * tol), b - 0.5 * tol)
             batch = [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch]
         else:
-            x = iqi
-            delta = min(max(CLOSE * tol, 0.5 * abs(iqi - secant)), 0.25 * (b - a))
+            x = quad
+            delta = min(max(CLOSE * tol, 0.5 * abs(quad - secant)), 0.25 * (b - a))
             margin = max(0.5 * tol, min(delta, 0.05 * (b - a)))
             x = min(max(x, a + margin + delta), b - margin - delta)
             batch = [x - delta + 2.0 * delta * i / (width - 1) for i in range(width)]
