@@ -8,11 +8,14 @@ threshold (tests/test_stability_twirl.py is); it checks that the runner stores w
 analysis computes: one row per evaluated omega, a sign change of sigma around the stored root
 inside the final bracket, run_results and group_results, and that a rerun computes nothing.
 
-Marked slow: 6 omegas in 72 s on the shared 2-core machine (load ~3) with the fast Floquet.
-At these coarse steps its replayed-step shooting does not converge the orbit at omega_bar =
-300 (residual 0.22, a spurious sigma_bar = +578 before the fallback), so that omega is redone
-with finite differences of the full map (floquet.analyse): this test is also the check of
-that fallback (every stored orbit residual < 1e-6)."""
+Marked slow. Since session 7 the search stops at the 5 % target: 3 omegas (200, 250, 262.5)
+in 6.3 s, omega_bar_b = 255.69 +- 6.3 (session 6: 6 omegas, 255.88 +- 0.47), every orbit
+to the shooting tolerance of that target (spec.orbit_tolerance, 5e-4).
+At these coarse steps the replayed-step shooting does not converge the orbit at omega_bar =
+300 to 1e-9 (residual 0.22, a spurious sigma_bar = +578 before the fallback), so that omega
+is redone with finite differences of the full map (floquet.analyse):
+`test_fallback_of_a_stalled_tangent_shooting` checks that fallback at the tolerance where it
+was seen."""
 
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ import helix_stability_e2e
 from helix_cli.cli import app
 from helix_cli.store.engine import make_engine
 from helix_cli.store.repository import Repository
+from helix_cli.stability.spec import orbit_tolerance
 
 THICK = """name: thick
 rod:
@@ -68,8 +72,9 @@ def test_real_stability_point_through_helix_run(write_exp, sqlite_url):
     assert not any(lo.omega_bar < e.omega_bar < hi.omega_bar for e in ev), "bracket not final"
     assert abs(err - 0.5 * (hi.omega_bar - lo.omega_bar)) < 1e-9 * root, (err, lo, hi)
     assert err <= 0.05 * root, f"half-bracket {err} above the target 5 % of {root}"
+    tol = orbit_tolerance(0.05)
     for e in ev:
-        assert e.orbit_converged and e.orbit_residual < 1e-6, \
+        assert e.orbit_converged and e.orbit_residual < 10 * tol, \
             f"orbit residual {e.orbit_residual} at {e.omega_bar} (converged {e.orbit_converged})"
         assert e.mode.shape == (8, 3) and abs(e.multipliers[0]) > 0
         assert e.sigma == e.sigma_bar / run.scales.time or \
@@ -82,3 +87,28 @@ def test_real_stability_point_through_helix_run(write_exp, sqlite_url):
     assert r.exit_code == 0 and "0 to do" in r.output, r.output
     assert len(repo.stability_results(run.id)) == n
     repo.engine.dispose()
+
+
+@pytest.mark.slow
+def test_fallback_of_a_stalled_tangent_shooting():
+    """The thick rod at omega_bar = 300 with the orbit tolerance of session 6 (1e-9): the
+    replayed-step shooting stalls there (residual 0.22, sigma_bar +578 when it was trusted);
+    floquet.analyse redoes the omega with finite differences of the full map (53 maps), whose
+    orbit converges (5.8e-13) at sigma_bar = +1.411, as in session 6."""
+    from helix_cli.config.resolve import resolve_text
+    from helix_cli.stability.floquet import analyse
+    from helix_cli.stability.spec import point_spec, spec_period_map, time_scale
+
+    (point,) = resolve_text(THICK, "thick.yaml").points
+    spec = point_spec(point)
+    unit = time_scale(spec)
+    p = analyse(spec_period_map(spec, 300.0 / unit), transient_periods=3, k=2, ncv=8,
+                orbit_tol=1e-9)
+    sigma_bar = p.growth_rate * unit
+    assert p.orbit.converged and p.orbit.residual < 1e-6, \
+        f"orbit residual {p.orbit.residual} at omega_bar 300 (converged {p.orbit.converged})"
+    assert p.evaluations["orbit_products"] == 0, \
+        f"the orbit came from the tangent shooting ({p.evaluations}): no fallback ran"
+    assert abs(sigma_bar - 1.411) < 0.01, \
+        f"sigma_bar {sigma_bar} at omega_bar 300, the finite-difference orbit gave +1.411 " \
+        "(docs/analysis.md, Fallback)"
