@@ -150,10 +150,12 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
     assert len(per_pid) <= 2, f"two points on two workers used {len(per_pid)} processes"
 
 
-def test_sigkill_of_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqlite_url,
-                                                                  tmp_path):
-    """SIGKILL the coordinator while a lone point runs with its OmegaPool helper: the worker
-    and the helper both end (each watches its parent), and the rerun resumes the point."""
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_killing_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqlite_url,
+                                                                tmp_path, sig):
+    """SIGKILL or SIGTERM the coordinator while a lone point runs with its OmegaPool helper:
+    the worker and the helper both end (each watches its parent; on SIGTERM the coordinator
+    also ends its pool and marks the row interrupted), and the rerun resumes the point."""
     psutil = pytest.importorskip("psutil")
     path = write_exp(STAB_YAML.replace("[0.2, 0.342]", "[0.342]"))
     log = tmp_path / "omegas.log"
@@ -169,10 +171,14 @@ def test_sigkill_of_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqli
     helpers = {pid for pid, _ in _log_omegas(log)}
     assert len(helpers) == 2, f"omegas computed by {helpers}: want the worker and a helper"
     assert helpers <= {c.pid for c in tree}, (helpers, [c.pid for c in tree])
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
+    os.kill(proc.pid, sig)
+    proc.wait(timeout=60)
     gone, alive = psutil.wait_procs(tree, timeout=30)
-    assert not alive, f"processes left after the coordinator's SIGKILL: {alive}"
+    assert not alive, f"processes left after the coordinator's {sig.name}: {alive}"
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 143, proc.returncode
+        status = _rows(sqlite_url, "SELECT status FROM runs ORDER BY id")
+        assert status == [("interrupted",)], status
     r = subprocess.run(patched("run", path, "--db", sqlite_url, "--workers", 2), env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
