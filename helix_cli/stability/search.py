@@ -5,7 +5,7 @@ initial state (e.g. the omega = 0 equilibrium); for every omega the analysis int
 transient, refines the periodic orbit and takes the leading multipliers (floquet.analyse).
 sigma(omega) = ln |mu_max| / (m T) [1/s] crosses zero at omega_b: `bracketed_root` finds a sign
 change from two interior omegas of the bracket (secant steps outwards while there is none) and
-then shrinks it (inverse interpolation, steps that close the bracket, bisection as the
+then shrinks it (quadratic interpolation, steps that close the bracket, bisection as the
 safeguard) to the relative precision `rtol`; the uncertainty
 reported is half the final bracket, the closest evaluated omegas on either side of the root,
 at most rtol omega_b. `batched_root` does the same with several omegas per step, for a search
@@ -140,25 +140,15 @@ def _sign_change(sigma: Callable[[float], float], lo: float, hi: float
 CLOSE = 0.9        # a closing step lands CLOSE * 2 rtol omega past the nearer bracket end
 
 
-def _inverse_interpolation(pts: list[tuple[float, float]]) -> float:
-    """The omega where the polynomial omega(sigma) through pts [(omega, sigma)] (Lagrange
-    form, 2 or 3 points of distinct sigma) is at sigma = 0."""
-    x = 0.0
-    for i, (wi, si) in enumerate(pts):
-        term = wi
-        for j, (_, sj) in enumerate(pts):
-            if j != i:
-                term *= sj / (sj - si)
-        x += term
-    return x
-
-
 def _quadratic_root(pts: list[tuple[float, float]], a: float, b: float) -> float | None:
     """The root in (a, b) of the parabola sigma(omega) through the three points pts
-    [(omega, sigma)], or None (none or two there). Unlike the inverse interpolation it
-    stays right where sigma has a minimum next to the bracket (sigma(omega) is then not
-    invertible): at fig7's D_bar = 0.273 point sigma_bar is -1.88, -2.04, -1.67 at
-    omega_bar = 333, 343, 352."""
+    [(omega, sigma)], or None (none or two there). Unlike inverse quadratic interpolation
+    (omega(sigma) through the points, Brent's) it stays right where sigma has a minimum next
+    to the bracket, where omega(sigma) is not a function: at fig7's D_bar = 0.273 point
+    sigma_bar is -1.88, -2.04, -1.67 at omega_bar = 333, 343, 352. On that point's measured
+    sigma_bar curve shifted to each of fig7's nine thresholds (bracket 250-450), the search
+    with it needs 48 omegas in all, with inverse interpolation 62; on the test shapes of
+    tests/test_stability_batched.py the two need 6.3 and 6.2 per root (session 7)."""
     (w0, s0), (w1, s1), (w2, s2) = pts
     d01 = (s1 - s0) / (w1 - w0)
     d12 = (s2 - s1) / (w2 - w1)
@@ -180,8 +170,9 @@ def _quadratic_root(pts: list[tuple[float, float]], a: float, b: float) -> float
 def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float, s_b: float,
                  rtol: float, seen: dict) -> tuple[float, float, float]:
     """(root, a, b): shrink the sign change [a, b] until b - a <= 2 rtol min(a, b).
-    Each step: the root estimate x by inverse quadratic interpolation through a, b and the
-    evaluated omega next nearest to the root (secant when that fails or leaves (a, b)); after
+    Each step: the root estimate x, the root in (a, b) of the parabola through a, b and the
+    evaluated omega next nearest to the secant's root (`_quadratic_root`; the secant when
+    there is none); after
     two evaluations that replaced the same end, the Illinois secant instead (the other end's
     sigma halved); when x is within 2 CLOSE rtol omega of a bracket end, the next omega is that end plus
     2 CLOSE rtol omega towards x (so that, x being right, the bracket is closed on the other
@@ -197,10 +188,10 @@ def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float
             return min(max(x, a), b), a, b
         others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - x))
         x = a - s_a * (b - a) / (s_b - s_a)
-        if others and len({s_a, s_b, seen[others[0]]}) == 3:
-            iqi = _inverse_interpolation([(a, s_a), (b, s_b), (others[0], seen[others[0]])])
-            if a < iqi < b:
-                x = iqi
+        if others:
+            quad = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
+            if quad is not None:
+                x = quad
         if moved[-2:] in (["b", "b"], ["a", "a"]):
             # one end replaced twice in a row: interpolation creeps up on the root from that
             # side (sigma strongly convex); Illinois: the secant with the other end's sigma
@@ -235,7 +226,7 @@ def bracketed_root(sigma: Callable[[float], float], lo: float, hi: float,
     and the final bracket, the closest evaluated omegas on either side of the root, with
     b_hi - b_lo <= 2 rtol omega (the uncertainty, half the bracket, is at most rtol omega).
     A sign change is found first (`_sign_change`: two interior omegas, then secant steps),
-    then shrunk by `_refine_root` (inverse interpolation, closing steps, bisection as the
+    then shrunk by `_refine_root` (quadratic interpolation, closing steps, bisection as the
     safeguard); no omega is evaluated twice. Raises BracketError when sigma has the same sign all the way
     to an end of the bracket. The omegas asked for are a deterministic function of the
     sigmas returned (a resumed search asks for the same ones)."""
