@@ -148,7 +148,8 @@ def _quadratic_root(pts: list[tuple[float, float]], a: float, b: float) -> float
     sigma_bar is -1.88, -2.04, -1.67 at omega_bar = 333, 343, 352. On that point's measured
     sigma_bar curve shifted to each of fig7's nine thresholds (bracket 250-450), the search
     with it needs 48 omegas in all, with inverse interpolation 62; on the test shapes of
-    tests/test_stability_batched.py the two need 6.3 and 6.2 per root (session 7)."""
+    tests/test_stability_batched.py the two need 6.3 and 6.2 per root, and the real Fig. 7
+    run took 54 omegas for its nine thresholds with either (session 7)."""
     (w0, s0), (w1, s1), (w2, s2) = pts
     d01 = (s1 - s0) / (w1 - w0)
     d12 = (s2 - s1) / (w2 - w1)
