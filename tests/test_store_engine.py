@@ -202,3 +202,46 @@ def test_show_prints_the_provenance_of_a_run(write_exp, db_url, fake_solver):
     assert f"Python {p['python']}" in line and f"on {p['host']} pid {p['pid']}" in line, line
     pk = next(x for x in r.stdout.splitlines() if x.startswith("packages "))
     assert f"numpy {p['packages']['numpy']}" in pk and "numba " in pk, pk
+
+
+def test_a_locked_sqlite_at_open_is_retried(tmp_path, monkeypatch):
+    """SQLite's immediate "database is locked" (no busy wait where it could deadlock) while
+    the schema is created: make_engine repeats the upgrade instead of failing the command;
+    other errors, and a lock that persists, still raise."""
+    import sqlalchemy.exc as sa_exc
+
+    from helix_cli.store import engine as eng_mod
+    from helix_cli.store import migrations
+
+    real = migrations.upgrade
+    calls = []
+
+    def flaky(engine, url=None, create=True):
+        calls.append(1)
+        if len(calls) == 1:
+            raise sa_exc.OperationalError("PRAGMA journal_mode=WAL", {},
+                                          Exception("database is locked"))
+        return real(engine, url=url, create=create)
+
+    monkeypatch.setattr(migrations, "upgrade", flaky)
+    monkeypatch.setattr(eng_mod.time, "sleep", lambda s: None)
+    e = eng_mod.make_engine(f"sqlite:///{tmp_path / 'a.sqlite'}")
+    assert len(calls) == 2, f"{len(calls)} upgrade attempts, want 2 (one retry)"
+    e.dispose()
+
+    def locked(engine, url=None, create=True):
+        raise sa_exc.OperationalError("BEGIN IMMEDIATE", {}, Exception("database is locked"))
+
+    monkeypatch.setattr(migrations, "upgrade", locked)
+    with pytest.raises(sa_exc.OperationalError, match="locked"):
+        eng_mod.make_engine(f"sqlite:///{tmp_path / 'b.sqlite'}")
+
+    def other(engine, url=None, create=True):
+        calls.append(1)
+        raise sa_exc.OperationalError("SELECT", {}, Exception("disk I/O error"))
+
+    calls.clear()
+    monkeypatch.setattr(migrations, "upgrade", other)
+    with pytest.raises(sa_exc.OperationalError, match="disk I/O"):
+        eng_mod.make_engine(f"sqlite:///{tmp_path / 'c.sqlite'}")
+    assert len(calls) == 1, "an error other than a lock was retried"

@@ -15,6 +15,7 @@ older helix is upgraded with a line on stderr, one written by a newer helix is r
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 from sqlalchemy import URL, Engine, create_engine, event
@@ -84,7 +85,6 @@ def make_engine(db: str | None = None, create: bool = True) -> Engine:
     commands): nothing is created, but a database of an older helix is upgraded all the
     same, with a line on stderr (docs/database.md, "Schema versions"). Raises
     DatabaseTooNew, NotAHelixDatabase or DriverMissing (all StoreError)."""
-    from helix_cli.store.migrations import upgrade
     url = resolve_url(db)
     u = engine_url(url)
     shown = u.render_as_string(hide_password=True)
@@ -98,8 +98,35 @@ def make_engine(db: str | None = None, create: bool = True) -> Engine:
     if engine.dialect.name == "sqlite":
         event.listen(engine, "connect", sqlite_pragmas)
     try:
-        upgrade(engine, url=shown, create=create)
+        _upgrade_retrying(engine, shown, create)
     except BaseException:
         engine.dispose()
         raise
     return engine
+
+
+LOCK_RETRIES = 8
+
+
+def _upgrade_retrying(engine: Engine, shown: str, create: bool) -> None:
+    """migrations.upgrade, repeated (at most LOCK_RETRIES times, 0.1 s then doubling) when
+    SQLite answers "database is locked" at once: it does so without waiting for its busy
+    timeout where waiting could deadlock (a connection holding a read lock that needs a
+    write lock while another holds one), which concurrent `helix run`s opening a fresh file
+    can meet (seen once in CI: test_concurrent_runs_compute_every_point_once, 3 processes).
+    The upgrade is one transaction under BEGIN IMMEDIATE, so a repeat is safe."""
+    from sqlalchemy.exc import OperationalError
+
+    from helix_cli.store.migrations import upgrade
+    delay = 0.1
+    for attempt in range(LOCK_RETRIES + 1):
+        try:
+            upgrade(engine, url=shown, create=create)
+            return
+        except OperationalError as exc:
+            if engine.dialect.name != "sqlite" or "database is locked" not in str(exc) \
+                    or attempt == LOCK_RETRIES:
+                raise
+        engine.dispose()                  # drop connections that saw the failed attempt
+        time.sleep(delay)
+        delay *= 2.0
