@@ -150,6 +150,7 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
     assert len(per_pid) <= 2, f"two points on two workers used {len(per_pid)} processes"
 
 
+@pytest.mark.ci_variants("SIGKILL")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_killing_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqlite_url,
                                                                 tmp_path, sig):
