@@ -163,11 +163,7 @@ def test_killing_a_lone_point_with_a_helper_leaves_no_process(write_exp, sqlite_
     env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.3", HELIX_FAKE_STAB_LOG=str(log))
     proc = subprocess.Popen(patched("run", path, "--db", sqlite_url, "--workers", 2),
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    t0 = time.monotonic()
-    while _count(sqlite_url, "SELECT count(*) FROM stability_results") < 3:
-        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
-        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
-        time.sleep(0.05)
+    _wait_for_rows(sqlite_url, proc, 3)
     tree = psutil.Process(proc.pid).children(recursive=True)
     helpers = {pid for pid, _ in _log_omegas(log)}
     assert len(helpers) == 2, f"omegas computed by {helpers}: want the worker and a helper"
@@ -204,6 +200,15 @@ def test_stability_bracket_without_a_sign_change_fails_the_point(write_exp, sqli
                for s, m in msgs), msgs
 
 
+def _wait_for_rows(url, proc, n: int, limit: float = 120.0) -> None:
+    """Until the database has n stability_results rows (the helix run still alive)."""
+    t0 = time.monotonic()
+    while _count(url, "SELECT count(*) FROM stability_results") < n:
+        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
+        assert time.monotonic() - t0 < limit, f"no {n} stability rows after {limit:.0f} s"
+        time.sleep(0.05)
+
+
 def _log_omegas(path) -> list[tuple[int, float]]:
     if not os.path.exists(path):
         return []
@@ -222,11 +227,7 @@ def test_resume_after_sigkill_recomputes_no_omega(write_exp, db_url, tmp_path, w
     env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.2", HELIX_FAKE_STAB_LOG=str(log))
     proc = subprocess.Popen(patched("run", path, "--db", db_url, "--workers", workers),
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    t0 = time.monotonic()
-    while _count(db_url, "SELECT count(*) FROM stability_results") < 3:
-        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
-        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
-        time.sleep(0.05)
+    _wait_for_rows(db_url, proc, 3)
     kids = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
@@ -319,11 +320,7 @@ def test_sigterm_marks_the_point_interrupted_and_the_rerun_resumes(write_exp, db
     env = dict(os.environ, HELIX_FAKE_STAB_SLEEP="0.2")
     proc = subprocess.Popen(patched("run", path, "--db", db_url), env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    t0 = time.monotonic()
-    while _count(db_url, "SELECT count(*) FROM stability_results") < 2:
-        assert proc.poll() is None, proc.communicate()[1].decode()[-3000:]
-        assert time.monotonic() - t0 < 120, "no stability rows after 120 s"
-        time.sleep(0.05)
+    _wait_for_rows(db_url, proc, 2)
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, (proc.returncode, err.decode()[-3000:])

@@ -173,6 +173,27 @@ def _pair(xt, q, p, s, with_wall, zero_self_image):
 
 
 @njit(cache=True, error_model="numpy")
+def _pair_row(xt, q, s, with_wall, self_image, buf):
+    """The components (00, 01, 02, 11, 12, 22) of A's blocks (q, p) without the local term,
+    for every p, into buf (6, N) (contiguous, so the loops over p vectorize)."""
+    n = xt.shape[1]
+    if with_wall:
+        for p in range(n):
+            b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, True, False)
+            buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+            buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+        if not self_image:                            # Eq. 18 as printed
+            b0, b1, b2, b3, b4, b5 = _pair(xt, q, q, s, True, True)
+            buf[0, q], buf[1, q], buf[2, q] = b0, b1, b2
+            buf[3, q], buf[4, q], buf[5, q] = b3, b4, b5
+    else:
+        for p in range(n):
+            b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, False, False)
+            buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
+            buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+
+
+@njit(cache=True, error_model="numpy")
 def _pair_blocks(xt, s, with_wall, self_image, a4):
     """Off-local part of A (Oseen, Eq. 12, plus Blake's image, Eq. 18, in the wall frame
     z = 0) into a4 (N, 3, N, 3): one row q of pairs at a time into a contiguous buffer (the
@@ -181,20 +202,7 @@ def _pair_blocks(xt, s, with_wall, self_image, a4):
     n = xt.shape[1]
     buf = np.empty((6, n))
     for q in range(n):
-        if with_wall:
-            for p in range(n):
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, True, False)
-                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
-                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
-            if not self_image:                            # Eq. 18 as printed
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, q, s, True, True)
-                buf[0, q], buf[1, q], buf[2, q] = b0, b1, b2
-                buf[3, q], buf[4, q], buf[5, q] = b3, b4, b5
-        else:
-            for p in range(n):
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, False, False)
-                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
-                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+        _pair_row(xt, q, s, with_wall, self_image, buf)
         for p in range(n):
             a4[q, 0, p, 0] = buf[0, p]
             a4[q, 0, p, 1] = buf[1, p]
@@ -218,20 +226,7 @@ def _pair_apply(xt, s, with_wall, self_image, v, out):
     n = xt.shape[1]
     buf = np.empty((6, n))
     for q in range(n):
-        if with_wall:
-            for p in range(n):
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, True, False)
-                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
-                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
-            if not self_image:
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, q, s, True, True)
-                buf[0, q], buf[1, q], buf[2, q] = b0, b1, b2
-                buf[3, q], buf[4, q], buf[5, q] = b3, b4, b5
-        else:
-            for p in range(n):
-                b0, b1, b2, b3, b4, b5 = _pair(xt, q, p, s, False, False)
-                buf[0, p], buf[1, p], buf[2, p] = b0, b1, b2
-                buf[3, p], buf[4, p], buf[5, p] = b3, b4, b5
+        _pair_row(xt, q, s, with_wall, self_image, buf)
         for m in range(v.shape[0]):
             o0 = 0.0
             o1 = 0.0
