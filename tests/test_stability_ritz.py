@@ -9,6 +9,7 @@ the tests allow 2 RITZ_TOL against ARPACK at tol 1e-9."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -16,8 +17,9 @@ import numpy as np
 import pytest
 
 from helix_cli.stability import search
-from helix_cli.stability.floquet import (RITZ_TOL, analyse, forcing_term, gmres_arnoldi,
-                                         leading_multipliers, refine_orbit, ritz_multipliers)
+from helix_cli.stability.floquet import (RITZ_TOL, Multipliers, analyse, forcing_term,
+                                         gmres_arnoldi, leading_multipliers, refine_orbit,
+                                         ritz_multipliers, ritz_start, warm_start)
 from helix_cli.stability.twirl import twirl_period_map
 from test_stability_tangent import _helix_map
 
@@ -80,6 +82,48 @@ def test_ritz_falls_back_to_arpack_without_a_krylov_space():
     p = analyse(twirl_period_map(9.0, n_nodes=12, fast=True), transient_periods=8, k=4,
                 ritz=False)
     assert p.multipliers.method == "arnoldi"
+
+
+def test_ritz_start_takes_the_leading_mode_and_its_competitor():
+    """ritz_start: the real and imaginary parts of the leading mode and of the next mode that
+    is not its conjugate; a real mode gives one vector."""
+    rng = np.random.default_rng(1)
+    x = rng.standard_normal((20, 2)) @ np.array([1.0, 1j])
+    y = rng.standard_normal(20) + 1j * rng.standard_normal(20)
+    mult = Multipliers(np.array([0.9 + 0.2j, 0.9 - 0.2j, 0.5 + 0.1j, 0.3]),
+                       np.column_stack([x, np.conj(x), y, np.ones(20)]), 0, 1.0, 1e-7)
+    start = ritz_start(mult)
+    assert start.shape == (20, 4), start.shape
+    np.testing.assert_array_equal(start, np.column_stack([x.real, x.imag, y.real, y.imag]))
+    real = Multipliers(np.array([1.1, 0.5 + 0.1j]), np.column_stack([x.real + 0j, y]),
+                       0, 1.0, 1e-7)
+    assert ritz_start(real).shape == (20, 3)
+    assert ritz_start(None) is None
+
+
+def test_ritz_from_a_neighbours_modes_matches_arpack_without_a_krylov_space():
+    """An orbit without a shooting Krylov space (e.g. an interpolated start already within
+    tolerance) gets its multipliers from the neighbouring omega's leading mode and competitor
+    (`ritz_start`) by the same residual-checked Rayleigh-Ritz: fig7's helix at N = 30, the
+    neighbour at omega_bar = 380, the orbit at 383; against ARPACK on that orbit, with fewer
+    products. Without start vectors it still falls back (None)."""
+    near = analyse(_helix_map(30, 380.0, "linear"), transient_periods=6, k=4)
+    assert near.multipliers.method == "ritz", near.multipliers.method
+    pm = _helix_map(30, 383.0, "linear")
+    warm_start(pm, near.seed)
+    pm.advance(2)
+    orbit = refine_orbit(pm, pm.state())
+    assert orbit.converged, orbit.residual
+    bare = dataclasses.replace(orbit, krylov=None)
+    assert ritz_multipliers(pm, bare, k=4) is None
+    ritz = ritz_multipliers(pm, bare, k=4, start=ritz_start(near.multipliers))
+    assert ritz is not None, "the Ritz pair from the neighbour's modes failed its check"
+    ref = leading_multipliers(pm, orbit, k=4, ncv=20, tol=1e-9)
+    err = min(abs(ritz.values[0] - ref.values[0]), abs(ritz.values[0] - np.conj(ref.values[0])))
+    assert err < 2 * RITZ_TOL, f"leading multiplier ritz {ritz.values[0]} vs ARPACK {ref.values[0]}"
+    assert ritz.residual <= RITZ_TOL and ritz.method == "ritz"
+    assert ritz.products < ref.products, f"ritz {ritz.products} products, ARPACK {ref.products}"
+    assert len(ritz.values) == 4 and abs(ritz.values[2]) <= abs(ritz.values[0]), ritz.values
 
 
 def _count(f):

@@ -246,8 +246,36 @@ RITZ_MIN_SIZE = 6
 RITZ_MAX_SIZE = 14
 
 
+def ritz_start(mult: "Multipliers | None") -> np.ndarray | None:
+    """Start vectors (n, <= 4) for `ritz_multipliers` from a neighbouring omega's multipliers:
+    the real and imaginary parts of its leading mode and of its next mode that is not the
+    leading one's conjugate (the competitor a crossing would bring to the front), or None
+    without modes. At fig7's D_bar = 0.273 point, omega_bar = 364.1 (an orbit the interpolated
+    start left converged, so without a shooting Krylov space), from the orbit at 364.4 these
+    four reached the Ritz tolerance 1e-4 in 6 products, the leading pair alone in 8, ARPACK
+    took 31 (session 8; |mu - mu_ARPACK| = 5.6e-5)."""
+    modes = getattr(mult, "modes", None)
+    if modes is None or np.size(modes) == 0:
+        return None
+    vals = np.asarray(mult.values, dtype=complex)
+    modes = np.asarray(modes)
+    cols = [0]
+    lead = vals[0]
+    for j in range(1, min(len(vals), modes.shape[1])):
+        if abs(vals[j] - lead) > 1e-8 * abs(lead) and \
+                abs(vals[j] - np.conj(lead)) > 1e-8 * abs(lead):
+            cols.append(j)
+            break
+    out = []
+    for j in cols:
+        x = modes[:, j]
+        out += [x.real, x.imag] if np.any(x.imag != 0.0) else [x.real]
+    return np.column_stack(out)
+
+
 def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
-                     eps: float | None = None) -> Multipliers | None:
+                     eps: float | None = None, start: np.ndarray | None = None
+                     ) -> Multipliers | None:
     """The leading multipliers from the Krylov space of the orbit's last shooting solve
     (Orbit.krylov, built at a state within the last Newton update of the orbit), refined at
     the orbit. The Ritz pair (theta, x) of largest modulus of that space (x = V_m y with
@@ -260,22 +288,34 @@ def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
     the orbit has no Krylov space of at least RITZ_MIN_SIZE products, S reaches
     RITZ_MAX_SIZE, or a Ritz value of the shooting's space that S does not hold has a larger
     modulus. values: the checked pair (or real multiplier) first, then the shooting space's
-    other Ritz values by modulus (estimates, not checked); modes: the Ritz vectors."""
+    other Ritz values by modulus (estimates, not checked); modes: the Ritz vectors.
+
+    start (n, j): when the orbit has no usable Krylov space (the shooting took no step, or
+    too few products; e.g. a start interpolated between two neighbouring orbits that is
+    already within tolerance), S starts from these vectors instead (`ritz_start`: a
+    neighbour's leading mode and its competitor), and the other values are S's own Ritz
+    values; None: fall back to ARPACK there."""
     kr = orbit.krylov
-    if kr is None or kr.size < RITZ_MIN_SIZE:
+    usable = kr is not None and kr.size >= RITZ_MIN_SIZE
+    if not usable and start is None:
         return None
     eps = TANGENT_EPS if eps is None else eps
-    m = kr.size
-    theta, y = np.linalg.eig(kr.hessenberg[:m, :m])
-    order = np.argsort(-np.abs(theta))
-    theta, y = theta[order], y[:, order]
-    x0 = kr.basis[:, :m] @ y[:, 0]
+    if usable:
+        m = kr.size
+        theta, y = np.linalg.eig(kr.hessenberg[:m, :m])
+        order = np.argsort(-np.abs(theta))
+        theta, y = theta[order], y[:, order]
+        x0 = kr.basis[:, :m] @ y[:, 0]
+        new = [x0.real, x0.imag] if abs(theta[0].imag) > 0.0 else [x0.real]
+    else:
+        m, theta = 0, np.zeros(0, dtype=complex)
+        new = [v / n for v in np.asarray(start, dtype=float).T
+               if (n := float(np.linalg.norm(v))) > 0.0]
     pmap.ensure_trajectory(orbit.z)
     p0 = pmap.products
-    space = np.zeros((x0.size, 0))
-    images = np.zeros((x0.size, 0))
-    new = [x0.real, x0.imag] if abs(theta[0].imag) > 0.0 else [x0.real]
-    mu, x, resid = 0j, x0, np.inf
+    space = np.zeros((orbit.z.size, 0))
+    images = np.zeros((orbit.z.size, 0))
+    mu, resid = 0j, np.inf
     while True:
         for v in new:
             for _ in range(2):
@@ -285,6 +325,8 @@ def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
                 continue
             space = np.column_stack([space, v / norm])
             images = np.column_stack([images, pmap.jvp(space[:, -1], eps)])
+        if space.shape[1] == 0:
+            return None
         vals, vecs = np.linalg.eig(space.T @ images)
         lead = int(np.argmax(np.abs(vals)))
         mu = complex(vals[lead])
@@ -301,6 +343,15 @@ def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
         vals_out, modes = [mu, np.conj(mu)], [x, np.conj(x)]
     else:
         vals_out, modes = [complex(mu.real)], [x.real + 0j]
+    if not usable:                               # S's other Ritz values (estimates)
+        for i in np.argsort(-np.abs(vals)):
+            if len(vals_out) >= k:
+                break
+            if min(abs(vals[i] - v) for v in vals_out) < 1e-8 * abs(mu):
+                continue
+            v = space @ vecs[:, i]
+            vals_out.append(complex(vals[i]))
+            modes.append(v / np.linalg.norm(v))
     for i in range(1, m):
         if len(vals_out) >= k:
             break
@@ -419,7 +470,8 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
             orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
             arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
             warm_periods: int = 2, ritz: bool = True, ritz_tol: float = RITZ_TOL,
-            other: StabilityPoint | None = None) -> StabilityPoint:
+            other: StabilityPoint | None = None, guess: np.ndarray | None = None
+            ) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
     the shooting refinement and the leading multipliers at the orbit.
 
@@ -429,7 +481,9 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
     leading_multipliers; arnoldi_tol: ARPACK's tolerance. With products 'auto' on a
     TangentPeriodMap, an orbit the tangent shooting does not converge is refined again, and
     its multipliers taken, with finite differences of the full map (those maps are counted in
-    evaluations['orbit'] and ['arnoldi'])."""
+    evaluations['orbit'] and ['arnoldi']). guess: the Ritz check's start vectors for an orbit
+    the shooting leaves without a Krylov space (ritz_multipliers' start; default
+    `ritz_start` of start's multipliers)."""
     import time
 
     t0 = time.perf_counter()
@@ -451,7 +505,9 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
     mult, spent = None, 0
     if ritz and _use_tangent(pmap, products):
         p0 = pmap.products
-        mult = ritz_multipliers(pmap, orbit, k=k, tol=ritz_tol, eps=eps)
+        if guess is None and start is not None:
+            guess = ritz_start(start.multipliers)
+        mult = ritz_multipliers(pmap, orbit, k=k, tol=ritz_tol, eps=eps, start=guess)
         spent = pmap.products - p0 if mult is None else 0   # a Ritz check that failed
     if mult is None:
         mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,

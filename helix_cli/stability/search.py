@@ -19,7 +19,7 @@ from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
-from helix_cli.stability.floquet import StabilityPoint, analyse
+from helix_cli.stability.floquet import StabilityPoint, analyse, ritz_start
 
 
 class BracketError(ValueError):
@@ -59,7 +59,7 @@ def growth_rate(build: Callable, omega: float, transient_periods: int = 10, k: i
                 **kwargs) -> StabilityPoint:
     """The stability of the periodic orbit at omega (module doc). start (and other, on the
     other side of omega): neighbouring points to continue from (floquet.analyse); kwargs go
-    to floquet.analyse (products, arnoldi_tol, orbit_tol, ritz_tol, warm_periods)."""
+    to floquet.analyse (products, arnoldi_tol, orbit_tol, ritz_tol, warm_periods, guess)."""
     return analyse(build(omega), transient_periods=transient_periods, k=k, eps=eps, ncv=ncv,
                    start=start, other=other, **kwargs)
 
@@ -345,11 +345,14 @@ def _seeded(seed: tuple | None) -> StabilityPoint | None:
 
 
 def remote_growth_rate(build: Callable, omega: float, seed: tuple | None,
-                       kwargs: dict, other: tuple | None = None) -> StabilityPoint:
+                       kwargs: dict, other: tuple | None = None,
+                       guess=None) -> StabilityPoint:
     """growth_rate in another process (critical_omega's executor): `build` must pickle (e.g.
     spec.SpecPeriodMaps); seed, other: the start points' orbit states (StabilityPoint.seed)
-    or None."""
-    return growth_rate(build, omega, start=_seeded(seed), other=_seeded(other), **kwargs)
+    or None; guess: the Ritz check's start vectors (floquet.ritz_start of the start point's
+    multipliers) or None."""
+    return growth_rate(build, omega, start=_seeded(seed), other=_seeded(other), guess=guess,
+                       **kwargs)
 
 
 def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
@@ -389,8 +392,9 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         if executor is not None:
             for w in todo[1:]:
                 seeds = [p.seed if p is not None else None for p in starts[w]]
+                guess = None if starts[w][0] is None else ritz_start(starts[w][0].multipliers)
                 futures[w] = executor.submit(remote_growth_rate, build, w, seeds[0], kwargs,
-                                             seeds[1])
+                                             seeds[1], guess)
         for w in todo:
             p = None
             if w in futures:
