@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import BrokenExecutor, Future, ThreadPoolExecutor
-
+import numpy as np
 import pytest
 
 from helix_cli.stability import search
@@ -139,7 +139,11 @@ def test_remote_growth_rate_warm_starts_from_its_seeds(monkeypatch):
     monkeypatch.setattr(search, "growth_rate", fake_growth_rate)
     a, b = ("q", "v", "frames", 2.9), ("q2", "v2", "frames2", 3.2)
     assert search.remote_growth_rate(LinearMap, 3.0, a, {"orbit_tol": 1e-5}, b) == "point"
-    assert got == {"omega": 3.0, "seed": a, "other": b, "kwargs": {"orbit_tol": 1e-5}}
+    assert got == {"omega": 3.0, "seed": a, "other": b,
+                   "kwargs": {"orbit_tol": 1e-5, "guess": None}}
+    guess = np.ones((4, 2))                   # the Ritz check's start vectors travel along
+    search.remote_growth_rate(LinearMap, 3.0, a, {"orbit_tol": 1e-5}, b, guess)
+    assert got["kwargs"]["guess"] is guess, got["kwargs"]
     search.remote_growth_rate(LinearMap, 3.0, None, {})
     assert got["seed"] is None and got["other"] is None
 

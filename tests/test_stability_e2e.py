@@ -10,7 +10,8 @@ inside the final bracket, run_results and group_results, and that a rerun comput
 
 Marked slow. Since session 7 the search stops at the 5 % target: 3 omegas (200, 250, 262.5)
 in 6.3 s, omega_bar_b = 255.69 +- 6.3 (session 6: 6 omegas, 255.88 +- 0.47), every orbit
-to the shooting tolerance of that target (spec.orbit_tolerance, 5e-4).
+to the shooting tolerance of that target (spec.orbit_tolerance, 5e-4; since session 8 relaxed
+where |sigma| is large, floquet.relative_orbit_tolerance).
 At these coarse steps the replayed-step shooting does not converge the orbit at omega_bar =
 300 to 1e-9 (residual 0.22, a spurious sigma_bar = +578 before the fallback), so that omega
 is redone with finite differences of the full map (floquet.analyse):
@@ -28,7 +29,8 @@ import helix_stability_e2e
 from helix_cli.cli import app
 from helix_cli.store.engine import make_engine
 from helix_cli.store.repository import Repository
-from helix_cli.stability.spec import orbit_tolerance
+from helix_cli.stability.floquet import relative_orbit_tolerance
+from helix_cli.stability.spec import SIGMA_RTOL, orbit_tolerance
 
 THICK = """name: thick
 rod:
@@ -72,8 +74,8 @@ def test_real_stability_point_through_helix_run(write_exp, sqlite_url):
     assert not any(lo.omega_bar < e.omega_bar < hi.omega_bar for e in ev), "bracket not final"
     assert abs(err - 0.5 * (hi.omega_bar - lo.omega_bar)) < 1e-9 * root, (err, lo, hi)
     assert err <= 0.05 * root, f"half-bracket {err} above the target 5 % of {root}"
-    tol = orbit_tolerance(0.05)
-    for e in ev:
+    for e in ev:          # the target's tolerance, relaxed where |sigma| is large (spec.py)
+        tol = relative_orbit_tolerance(orbit_tolerance(0.05), SIGMA_RTOL, e.multipliers[0])
         assert e.orbit_converged and e.orbit_residual < 10 * tol, \
             f"orbit residual {e.orbit_residual} at {e.omega_bar} (converged {e.orbit_converged})"
         assert e.mode.shape == (8, 3) and abs(e.multipliers[0]) > 0

@@ -17,8 +17,10 @@ import numpy as np
 import pytest
 
 from helix_cli.stability import search
-from helix_cli.stability.floquet import (RITZ_TOL, Multipliers, analyse, forcing_term,
-                                         gmres_arnoldi, leading_multipliers, refine_orbit,
+from helix_cli.stability import floquet
+from helix_cli.stability.floquet import (MU_PER_ORBIT_RESIDUAL, RITZ_TOL, Multipliers, analyse,
+                                         forcing_term, gmres_arnoldi, leading_multipliers,
+                                         refine_orbit, relative_orbit_tolerance,
                                          ritz_multipliers, ritz_start, warm_start)
 from helix_cli.stability.twirl import twirl_period_map
 from test_stability_tangent import _helix_map
@@ -124,6 +126,52 @@ def test_ritz_from_a_neighbours_modes_matches_arpack_without_a_krylov_space():
     assert ritz.residual <= RITZ_TOL and ritz.method == "ritz"
     assert ritz.products < ref.products, f"ritz {ritz.products} products, ARPACK {ref.products}"
     assert len(ritz.values) == 4 and abs(ritz.values[2]) <= abs(ritz.values[0]), ritz.values
+
+
+def test_relative_orbit_tolerance():
+    """sigma to a fraction of itself: half of it for the orbit error (|delta mu| <=
+    MU_PER_ORBIT_RESIDUAL r); never below the absolute tolerance, which alone applies at
+    |mu| = 1 (the threshold) or without a multiplier estimate."""
+    mu = 1.05 * np.exp(0.3j)
+    want = 0.5 * 0.1 * 1.05 * math.log(1.05) / MU_PER_ORBIT_RESIDUAL
+    assert relative_orbit_tolerance(1e-6, 0.1, mu) == pytest.approx(want)
+    assert relative_orbit_tolerance(1e-2, 0.1, mu) == 1e-2
+    assert relative_orbit_tolerance(1e-6, 0.1, 1.0) == 1e-6
+    assert relative_orbit_tolerance(1e-6, None, mu) == 1e-6
+    assert relative_orbit_tolerance(1e-6, 0.1, None) == 1e-6
+
+
+def test_relative_sigma_tolerance_keeps_sigma_to_its_fraction_for_fewer_products(monkeypatch):
+    """fig7's helix at N = 30 far from its threshold (omega_bar = 450): with sigma_rtol = 0.1
+    the shooting and the Ritz check stop earlier, sigma stays within 10 % of the tightly
+    converged one, and the orbit meets the relaxed tolerance of its own final multiplier.
+    A shooting that stopped on a too optimistic estimate (the Ritz value of its solves
+    replaced by 0.1, sigma_rtol = 0.01: it stops after one solve, at a residual of ~3e-5 that
+    the true multiplier, |mu| = 0.975, does not allow) is refined further by analyse until it
+    meets that tolerance."""
+    tight = dict(transient_periods=6, k=4, orbit_tol=1e-8, ritz_tol=1e-6)
+    ref = analyse(_helix_map(30, 450.0, "linear"), **tight)
+    rel = analyse(_helix_map(30, 450.0, "linear"), sigma_rtol=0.1, **tight)
+    s_ref, s_rel = ref.growth_rate, rel.growth_rate
+    assert abs(s_rel - s_ref) <= 0.1 * abs(s_ref), (s_rel, s_ref)
+    work = [sum(p.evaluations[k] for k in ("orbit", "arnoldi", "orbit_products"))
+            for p in (ref, rel)]
+    assert work[1] < work[0], f"maps and products: relative {work[1]}, absolute {work[0]}"
+    mu = rel.multipliers.values[0]
+    assert rel.orbit.residual <= relative_orbit_tolerance(1e-8, 0.1, mu), rel.orbit.residual
+    monkeypatch.setattr(floquet, "_leading_ritz", lambda hess: 0.1)
+    calls, refine = [], floquet.refine_orbit
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs.get("sigma_rtol"))
+        return refine(*args, **kwargs)
+    monkeypatch.setattr(floquet, "refine_orbit", counted)
+    fooled = analyse(_helix_map(30, 450.0, "linear"), sigma_rtol=0.01, **tight)
+    assert calls == [0.01, None], f"shootings (their sigma_rtol): {calls}"
+    mu = fooled.multipliers.values[0]
+    assert fooled.orbit.residual <= relative_orbit_tolerance(1e-8, 0.01, mu), \
+        f"orbit residual {fooled.orbit.residual} above the tolerance of its multiplier {mu}"
+    assert abs(fooled.growth_rate - s_ref) <= 0.01 * abs(s_ref), (fooled.growth_rate, s_ref)
 
 
 def _count(f):

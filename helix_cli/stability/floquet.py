@@ -25,6 +25,7 @@ sigma = ln |mu_max| / (m T) [1/s] (m T: the time the map spans).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,7 +107,8 @@ class Multipliers:
 
 
 def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
-                 eps: float | None = None, products: str = "auto") -> Orbit:
+                 eps: float | None = None, products: str = "auto",
+                 sigma_rtol: float | None = None) -> Orbit:
     """Newton-Krylov shooting on F(z) = P(z) - z = 0 from z0.
 
     products 'fd' (or a plain PeriodMap): scipy.optimize.newton_krylov, LGMRES inner solves,
@@ -114,9 +116,13 @@ def refine_orbit(pmap, z0: np.ndarray, tol: float = 1e-9, max_newton: int = 12,
     'tangent'/'auto' with a TangentPeriodMap: Newton with GMRES on (J - I) dz = -F using the
     map's pinned products (`_refine_tangent`, step eps default TANGENT_EPS).
     tol: max |F| in scaled state units. Returns the best point found; `converged` False if the
-    shooting stopped above tol (e.g. an orbit so weakly stable that GMRES stalls)."""
+    shooting stopped above tol (e.g. an orbit so weakly stable that GMRES stalls).
+    sigma_rtol (tangent shooting only): stop already at `relative_orbit_tolerance(tol,
+    sigma_rtol, theta)`, theta the leading Ritz value of the last shooting solve (an orbit
+    whose growth rate is needed only to a fraction sigma_rtol of itself)."""
     if _use_tangent(pmap, products):
-        return _refine_tangent(pmap, z0, tol, max_newton, TANGENT_EPS if eps is None else eps)
+        return _refine_tangent(pmap, z0, tol, max_newton, TANGENT_EPS if eps is None else eps,
+                               sigma_rtol)
     eps = DEFAULT_EPS if eps is None else eps
     start = pmap.evaluations
     image0 = pmap(z0)
@@ -195,19 +201,45 @@ def gmres_arnoldi(jmul, b: np.ndarray, rtol: float, max_size: int = 120
     return basis[:, :m] @ y, basis[:, :m + 1], hess[:m + 1, :m]
 
 
-def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: float) -> Orbit:
+MU_PER_ORBIT_RESIDUAL = 10.0   # |delta mu| <= this * orbit residual (measured 0.4-3.4; below)
+
+
+def relative_orbit_tolerance(tol: float, sigma_rtol: float | None, mu: complex | None) -> float:
+    """The shooting tolerance for a growth rate sigma = ln |mu| / T needed only to the
+    fraction sigma_rtol of itself (half of it for the orbit error, half for the Ritz residual):
+    max(tol, (sigma_rtol / 2) |mu| |ln |mu|| / MU_PER_ORBIT_RESIDUAL), since an orbit residual
+    r moves |mu| by |delta mu| <= MU_PER_ORBIT_RESIDUAL r and sigma by |delta mu| / (|mu| T).
+    At fig7's D_bar = 0.273 point an orbit left at r = 4.2e-4, 1.6e-4 and 4.4e-5 (omega_bar
+    316.7, 383.3, 339.2) had |delta mu| = 0.46 r, 3.4 r and 0.40 r against the orbit to 5e-7
+    (session 8). tol where sigma_rtol or mu is None, or |mu| is 1 (the threshold itself)."""
+    if not sigma_rtol or mu is None or mu == 0:
+        return tol
+    m = abs(mu)
+    return max(tol, 0.5 * sigma_rtol * m * abs(np.log(m)) / MU_PER_ORBIT_RESIDUAL)
+
+
+def _leading_ritz(hess: np.ndarray) -> complex:
+    """The Ritz value of largest modulus of an Arnoldi relation's square Hessenberg part."""
+    m = hess.shape[1]
+    theta = np.linalg.eigvals(hess[:m, :m])
+    return complex(theta[int(np.argmax(np.abs(theta)))])
+
+
+def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: float,
+                    sigma_rtol: float | None = None) -> Orbit:
     """Newton shooting with the tangent products: (J - I) dz = -(P(z) - z) by GMRES (relative
     tolerance `forcing_term`), full steps, halved while the residual grows or the trial state
-    cannot be integrated (at most 4 halvings)."""
+    cannot be integrated (at most 4 halvings). With sigma_rtol, the tolerance after each
+    solve is relative_orbit_tolerance(tol, sigma_rtol, its leading Ritz value)."""
     start, p0 = pmap.evaluations, pmap.products
     n = z0.size
     z = np.array(z0, dtype=float)
     image = pmap(z, record=True)
     res = float(np.max(np.abs(image - z)))
     best = (z, image, res)
-    previous, krylov = None, None
+    previous, krylov, goal = None, None, tol
     for _ in range(max_newton):
-        if res < tol:
+        if res < goal:
             break
         f = image - z
         norm = float(np.linalg.norm(f))
@@ -218,6 +250,8 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
         except FloatingPointError:     # analyse then refines this omega by finite differences
             break
         krylov = Krylov(basis, hess, z.copy())
+        if sigma_rtol and krylov.size > 0:
+            goal = relative_orbit_tolerance(tol, sigma_rtol, _leading_ritz(hess))
         lam, improved = 1.0, False
         for _ in range(5):
             z_new = z + lam * dz
@@ -237,7 +271,7 @@ def _refine_tangent(pmap, z0: np.ndarray, tol: float, max_newton: int, eps: floa
     z, image, res = best
     if pmap.trajectory is None or not np.array_equal(pmap.trajectory.z, z):
         image = pmap(z, record=True)
-    return Orbit(z, image, res, pmap.evaluations - start, res < 10 * tol,
+    return Orbit(z, image, res, pmap.evaluations - start, res < 10 * goal,
                  pmap.products - p0, krylov)
 
 
@@ -274,8 +308,8 @@ def ritz_start(mult: "Multipliers | None") -> np.ndarray | None:
 
 
 def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
-                     eps: float | None = None, start: np.ndarray | None = None
-                     ) -> Multipliers | None:
+                     eps: float | None = None, start: np.ndarray | None = None,
+                     sigma_rtol: float | None = None) -> Multipliers | None:
     """The leading multipliers from the Krylov space of the orbit's last shooting solve
     (Orbit.krylov, built at a state within the last Newton update of the orbit), refined at
     the orbit. The Ritz pair (theta, x) of largest modulus of that space (x = V_m y with
@@ -294,7 +328,9 @@ def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
     too few products; e.g. a start interpolated between two neighbouring orbits that is
     already within tolerance), S starts from these vectors instead (`ritz_start`: a
     neighbour's leading mode and its competitor), and the other values are S's own Ritz
-    values; None: fall back to ARPACK there."""
+    values; None: fall back to ARPACK there. sigma_rtol: the residual asked is at most
+    max(tol, (sigma_rtol / 2) |ln |mu||) (sigma = ln |mu| / T to half that fraction of
+    itself; relative_orbit_tolerance has the other half)."""
     kr = orbit.krylov
     usable = kr is not None and kr.size >= RITZ_MIN_SIZE
     if not usable and start is None:
@@ -333,10 +369,11 @@ def ritz_multipliers(pmap, orbit: Orbit, k: int = 4, tol: float = RITZ_TOL,
         x = space @ vecs[:, lead]
         r = images @ vecs[:, lead] - mu * x
         resid = float(np.linalg.norm(r) / (abs(mu) * np.linalg.norm(x)))
-        if resid <= tol or space.shape[1] + 2 > RITZ_MAX_SIZE:
+        goal = tol if not sigma_rtol else max(tol, 0.5 * sigma_rtol * abs(np.log(abs(mu))))
+        if resid <= goal or space.shape[1] + 2 > RITZ_MAX_SIZE:
             break
         new = [r.real, r.imag] if abs(mu.imag) > 0.0 else [r.real]
-    if not resid <= tol:
+    if not resid <= goal:
         return None
     x = x / np.linalg.norm(x)
     if abs(mu.imag) > 0.0:
@@ -466,12 +503,28 @@ def interpolated_start(pmap, seed_a: tuple, seed_b: tuple) -> None:
     pmap.load(z_a + s * (z_b - z_a))
 
 
+def _multipliers(pmap, orbit: Orbit, ritz: bool, products: str, k: int, eps, ncv,
+                 arnoldi_tol: float, ritz_tol: float, guess, sigma_rtol) -> tuple:
+    """(Multipliers, products spent on a Ritz check that failed): the Ritz check where the
+    products are the tangent ones, else (or when it fails) ARPACK."""
+    mult, spent = None, 0
+    if ritz and _use_tangent(pmap, products):
+        p0 = pmap.products
+        mult = ritz_multipliers(pmap, orbit, k=k, tol=ritz_tol, eps=eps, start=guess,
+                                sigma_rtol=sigma_rtol)
+        spent = pmap.products - p0 if mult is None else 0
+    if mult is None:
+        mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
+                                   tol=arnoldi_tol)
+    return mult, spent
+
+
 def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = None,
             orbit_tol: float = 1e-9, ncv: int | None = None, products: str = "auto",
             arnoldi_tol: float = 1e-7, start: StabilityPoint | None = None,
             warm_periods: int = 2, ritz: bool = True, ritz_tol: float = RITZ_TOL,
-            other: StabilityPoint | None = None, guess: np.ndarray | None = None
-            ) -> StabilityPoint:
+            other: StabilityPoint | None = None, guess: np.ndarray | None = None,
+            sigma_rtol: float | None = None) -> StabilityPoint:
     """Transient (integrate `transient_periods` periods from the rod's current state), then
     the shooting refinement and the leading multipliers at the orbit.
 
@@ -483,7 +536,11 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
     its multipliers taken, with finite differences of the full map (those maps are counted in
     evaluations['orbit'] and ['arnoldi']). guess: the Ritz check's start vectors for an orbit
     the shooting leaves without a Krylov space (ritz_multipliers' start; default
-    `ritz_start` of start's multipliers)."""
+    `ritz_start` of start's multipliers). sigma_rtol: sigma is needed only to that fraction of
+    itself (or to the absolute tolerances, whichever is looser): the shooting stops at
+    relative_orbit_tolerance and the Ritz check at its relative residual (tangent products
+    only); an orbit the final multiplier shows to be short of its tolerance is refined
+    further and its multipliers taken again."""
     import time
 
     t0 = time.perf_counter()
@@ -495,23 +552,30 @@ def analyse(pmap, transient_periods: int = 10, k: int = 6, eps: float | None = N
             warm_start(pmap, start.seed)
         periods = warm_periods
     pmap.advance(periods)
-    orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps, products=products)
+    orbit = refine_orbit(pmap, pmap.state(), tol=orbit_tol, eps=eps, products=products,
+                         sigma_rtol=sigma_rtol)
     if not orbit.converged and products == "auto" and _use_tangent(pmap, products):
         # the replayed-step products assume the perturbed steps follow the base steps' Newton
         # path; where the tangent shooting stalls (seen on very coarse steps, 6 per period),
         # the finite differences of the full map are the reference: redo this omega with them
         orbit = refine_orbit(pmap, orbit.z, tol=orbit_tol, products="fd")
         products, eps = "fd", None
-    mult, spent = None, 0
-    if ritz and _use_tangent(pmap, products):
-        p0 = pmap.products
-        if guess is None and start is not None:
-            guess = ritz_start(start.multipliers)
-        mult = ritz_multipliers(pmap, orbit, k=k, tol=ritz_tol, eps=eps, start=guess)
-        spent = pmap.products - p0 if mult is None else 0   # a Ritz check that failed
-    if mult is None:
-        mult = leading_multipliers(pmap, orbit, k=k, eps=eps, ncv=ncv, products=products,
-                                   tol=arnoldi_tol)
+    if guess is None and start is not None:
+        guess = ritz_start(start.multipliers)
+    relative = sigma_rtol if _use_tangent(pmap, products) else None
+    mult, spent = _multipliers(pmap, orbit, ritz, products, k, eps, ncv, arnoldi_tol,
+                               ritz_tol, guess, relative)
+    if relative and orbit.residual >= orbit_tol and orbit.residual > \
+            relative_orbit_tolerance(orbit_tol, relative, mult.values[0]):
+        # the shooting's Ritz estimate promised a larger |ln |mu|| than the checked one
+        before = orbit
+        orbit = refine_orbit(pmap, orbit.z, tol=orbit_tol, eps=eps, products=products)
+        orbit = dataclasses.replace(orbit, evaluations=orbit.evaluations + before.evaluations,
+                                    products=orbit.products + before.products)
+        spent += mult.products
+        mult, more = _multipliers(pmap, orbit, ritz, products, k, eps, ncv, arnoldi_tol,
+                                  ritz_tol, guess, relative)
+        spent += more
     seed = None
     if hasattr(pmap, "load"):
         pmap.load(orbit.z)                           # the orbit's lab state at phase 0

@@ -79,7 +79,8 @@ class SpecPeriodMaps:
 
 ORBIT_TOL_PER_TARGET = 1e-2
 RITZ_TOL_PER_TARGET = 1e-1
-COLD_TRANSIENT_PERIODS = 5
+COLD_TRANSIENT_PERIODS = 3
+SIGMA_RTOL = 0.1
 
 
 def search_tolerances(target: float) -> dict:
@@ -87,10 +88,16 @@ def search_tolerances(target: float) -> dict:
     (orbit_tolerance; ritz_tol = RITZ_TOL_PER_TARGET * target: the Ritz residual bounds sigma's
     error by ritz_tol / T, sigma_bar by 6e-3 at fig7's points for the default target, a tenth
     of what omega_b to 1e-3 needs) and the transient before the first shooting,
-    COLD_TRANSIENT_PERIODS (5: at fig7's D_bar = 0.273 point 3, 5 and 10 periods led to the
-    same shooting work and sigma_bar to 4e-5; 1 needed one Newton step more)."""
+    COLD_TRANSIENT_PERIODS (3: at fig7's D_bar = 0.273 point 3, 5 and 10 periods led to the
+    same shooting work and sigma_bar to 4e-5, 1 needed one Newton step more; at omega_bar =
+    316.7 the first omega of D_bar = 0.143, 1 and no wall took 19.6, 12.0, 10.2 s after 3
+    periods and 22.7, 13.2, 15.5 s after 5, session 8), and sigma_rtol =
+    SIGMA_RTOL: far from the threshold sigma is needed only to a fraction of itself (its sign
+    and its place in the search's interpolation), so an omega whose |sigma| is large stops its
+    shooting and its Ritz check earlier (floquet.relative_orbit_tolerance; the bracket's ends
+    near omega_b, where |sigma| is small, keep the absolute tolerances)."""
     return {"orbit_tol": orbit_tolerance(target), "ritz_tol": RITZ_TOL_PER_TARGET * target,
-            "transient_periods": COLD_TRANSIENT_PERIODS}
+            "transient_periods": COLD_TRANSIENT_PERIODS, "sigma_rtol": SIGMA_RTOL}
 
 
 def orbit_tolerance(target: float) -> float:
