@@ -72,6 +72,38 @@ def test_batched_root_of_width_one_is_bracketed_root():
     assert r1 == r2 and one == ref
 
 
+@pytest.mark.parametrize("shape", ["convex", "wavy"])
+@pytest.mark.parametrize("switch", [1, 2, 3])
+def test_a_search_that_gets_a_second_slot_while_it_runs(shape, switch):
+    """width a callable (the runner grants a point a freed worker slot while it runs): one
+    omega per step until the width read before a step is 2, then steps of two; the target is
+    met, no omega twice, and the omegas are a function of the sigmas and the widths read."""
+    f, root = SHAPES[shape], 364.1
+    reads = []
+
+    def width():
+        reads.append(1 if len(reads) < switch else 2)
+        return reads[-1]
+
+    steps = []
+    est, a, b = batched_root(lambda ws: steps.append(list(ws)) or [f(w, root) for w in ws],
+                             250.0, 450.0, 1e-3, width)
+    assert a <= root <= b and b - a <= 2e-3 * a * (1 + 1e-12), (a, b)
+    omegas = [w for st in steps for w in st]
+    assert len(omegas) == len(set(omegas)), f"an omega evaluated twice: {omegas}"
+    sizes = [len(st) for st in steps]
+    assert 2 in sizes and all(n == 1 for n in sizes[:sizes.index(2)]), sizes
+    assert all(n <= 2 for n in sizes), sizes
+    serial = []
+    bracketed_root(lambda w: serial.append(w) or f(w, root), 250.0, 450.0, 1e-3)
+    assert omegas[:2] == serial[:2], "the first two omegas (the thirds) differ"
+    widths = iter(reads)
+    again = []
+    batched_root(lambda ws: again.append(list(ws)) or [f(w, root) for w in ws], 250.0, 450.0,
+                 1e-3, lambda: next(widths))
+    assert again == steps
+
+
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_batched_root_without_a_sign_change_names_every_omega(sign):
     with pytest.raises(BracketError) as err:

@@ -168,84 +168,6 @@ def _quadratic_root(pts: list[tuple[float, float]], a: float, b: float) -> float
     return inside[0] if len(inside) == 1 else None
 
 
-def _refine_root(sigma: Callable[[float], float], a: float, s_a: float, b: float, s_b: float,
-                 rtol: float, seen: dict) -> tuple[float, float, float]:
-    """(root, a, b): shrink the sign change [a, b] until b - a <= 2 rtol min(a, b).
-    Each step: the root estimate x, the root in (a, b) of the parabola through a, b and the
-    evaluated omega next nearest to the secant's root (`_quadratic_root`; the secant when
-    there is none); after
-    two evaluations that replaced the same end, the Illinois secant instead (the other end's
-    sigma halved); when x is within 2 CLOSE rtol omega of a bracket end, the next omega is that end plus
-    2 CLOSE rtol omega towards x (so that, x being right, the bracket is closed on the other
-    side in one evaluation); else x itself, kept rtol omega / 2 inside the bracket; a
-    bisection when two steps did not halve the bracket. seen: every evaluated
-    {omega: sigma} (updated)."""
-    widths = [b - a]
-    moved: list[str] = []            # the bracket end ("a" or "b") each evaluation replaced
-    x = a - s_a * (b - a) / (s_b - s_a)
-    while True:
-        tol = rtol * min(abs(a), abs(b))
-        if b - a <= 2.0 * tol:
-            return min(max(x, a), b), a, b
-        others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - x))
-        x = a - s_a * (b - a) / (s_b - s_a)
-        if others:
-            quad = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
-            if quad is not None:
-                x = quad
-        if moved[-2:] in (["b", "b"], ["a", "a"]):
-            # one end replaced twice in a row: interpolation creeps up on the root from that
-            # side (sigma strongly convex); Illinois: the secant with the other end's sigma
-            # halved lands nearer that other end
-            f_a, f_b = (0.5 * s_a, s_b) if moved[-1] == "b" else (s_a, 0.5 * s_b)
-            x = a - f_a * (b - a) / (f_b - f_a)
-        if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
-            c = 0.5 * (a + b)
-        elif x - a <= 2.0 * CLOSE * tol:
-            c = min(a + 2.0 * CLOSE * tol, 0.5 * (a + b))
-        elif b - x <= 2.0 * CLOSE * tol:
-            c = max(b - 2.0 * CLOSE * tol, 0.5 * (a + b))
-        else:
-            c = min(max(x, a + 0.5 * tol), b - 0.5 * tol)
-        s_c = sigma(c)
-        seen[c] = s_c
-        if s_c == 0.0:
-            return c, c, c
-        if (s_c < 0.0) == (s_a < 0.0):
-            a, s_a = c, s_c
-            moved.append("a")
-        else:
-            b, s_b = c, s_c
-            moved.append("b")
-        widths.append(b - a)
-        x = a - s_a * (b - a) / (s_b - s_a)
-
-
-def bracketed_root(sigma: Callable[[float], float], lo: float, hi: float,
-                   rtol: float) -> tuple[float, float, float]:
-    """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] to the relative precision rtol
-    and the final bracket, the closest evaluated omegas on either side of the root, with
-    b_hi - b_lo <= 2 rtol omega (the uncertainty, half the bracket, is at most rtol omega).
-    A sign change is found first (`_sign_change`: two interior omegas, then secant steps),
-    then shrunk by `_refine_root` (quadratic interpolation, closing steps, bisection as the
-    safeguard); no omega is evaluated twice. Raises BracketError when sigma has the same sign all the way
-    to an end of the bracket. The omegas asked for are a deterministic function of the
-    sigmas returned (a resumed search asks for the same ones)."""
-    seen: dict[float, float] = {}
-
-    def cached(w: float) -> float:
-        if w not in seen:
-            seen[w] = sigma(w)
-        return seen[w]
-
-    a, s_a, b, s_b = _sign_change(cached, lo, hi)
-    if s_a == 0.0 or s_b == 0.0:
-        root = a if s_a == 0.0 else b
-        return root, root, root
-    root, a, b = _refine_root(cached, a, s_a, b, s_b, rtol, seen)
-    return root, a, b
-
-
 def _batch_sign_change(evaluate: Callable[[list[float]], None], seen: dict, lo: float,
                        hi: float, width: int) -> tuple[float, float]:
     """(a, b): neighbouring evaluated omegas with sigmas of opposite signs (or one zero).
@@ -278,33 +200,65 @@ def _batch_sign_change(evaluate: Callable[[list[float]], None], seen: dict, lo: 
         evaluate(list(dict.fromkeys(batch)))
 
 
-def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float, hi: float,
-                 rtol: float, width: int) -> tuple[float, float, float]:
-    """bracketed_root with `width` omegas per step, for evaluating them at the same time:
-    (root, b_lo, b_hi) with b_hi - b_lo <= 2 rtol omega. evaluate_many(omegas) returns their
-    sigmas (in order). A sign change as `_batch_sign_change`; then each step places its batch
-    around the root estimate x, the root in the bracket of the parabola through its ends and
-    the evaluated omega nearest the secant's root (`_quadratic_root`): `width` omegas evenly
-    over x +- delta, delta = max(CLOSE rtol omega, e), e half the distance between the
-    parabola's and the secant's roots (that distance bounds the cruder one's error; half of
-    it did best on the test functions of tests/test_stability_batched.py), at most a quarter
-    of the bracket, the batch moved so that it stays a margin (rtol omega / 2, up to a
-    twentieth of the bracket) inside the bracket's ends. A right estimate closes the bracket
-    in one step. Without a parabola root (no third point, or none in the bracket): the
-    secant's root and a batch splitting the bracket; a bisection-like batch when two steps did
-    not halve the bracket. Deterministic in the sigmas returned, like bracketed_root; no omega
-    is evaluated twice. width 1: bracketed_root itself."""
-    if width < 2:
-        return bracketed_root(lambda w: evaluate_many([w])[0], lo, hi, rtol)
-    seen: dict[float, float] = {}
+def _serial_omega(a: float, s_a: float, b: float, s_b: float, x: float, tol: float,
+                  widths: list[float], moved: list[str]) -> float:
+    """The next omega of a one-at-a-time step in the sign change [a, b] (root estimate x,
+    tol = rtol min(a, b); `_shrink`): after two evaluations that replaced the same end, the
+    Illinois secant instead of x (the other end's sigma halved); when x is within 2 CLOSE tol
+    of a bracket end, that end plus 2 CLOSE tol towards x (so that, x being right, the
+    bracket is closed on the other side in one evaluation); else x itself, kept tol / 2
+    inside the bracket; a bisection when two steps did not halve the bracket."""
+    if moved[-2:] in (["b", "b"], ["a", "a"]):
+        # one end replaced twice in a row: interpolation creeps up on the root from that
+        # side (sigma strongly convex); Illinois: the secant with the other end's sigma
+        # halved lands nearer that other end
+        f_a, f_b = (0.5 * s_a, s_b) if moved[-1] == "b" else (s_a, 0.5 * s_b)
+        x = a - f_a * (b - a) / (f_b - f_a)
+    if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+        return 0.5 * (a + b)
+    if x - a <= 2.0 * CLOSE * tol:
+        return min(a + 2.0 * CLOSE * tol, 0.5 * (a + b))
+    if b - x <= 2.0 * CLOSE * tol:
+        return max(b - 2.0 * CLOSE * tol, 0.5 * (a + b))
+    return min(max(x, a + 0.5 * tol), b - 0.5 * tol)
 
-    def evaluate(ws: list[float]) -> None:
-        new = [w for w in dict.fromkeys(ws) if w not in seen]
-        for w, s in zip(new, evaluate_many(new)):
-            seen[w] = s
 
-    a, b = _batch_sign_change(evaluate, seen, lo, hi, width)
+def _batch_omegas(a: float, b: float, secant: float, quad: float | None, tol: float,
+                  widths: list[float], width: int) -> tuple[list[float], float]:
+    """(omegas, root estimate) of a step of `width` omegas in the sign change [a, b]
+    (`_shrink`): `width` omegas evenly over x +- delta around the parabola's root x,
+    delta = max(CLOSE tol, e), e half the distance between the parabola's and the secant's
+    roots (that distance bounds the cruder one's error; half of it did best on the test
+    functions of tests/test_stability_batched.py), at most a quarter of the bracket, the
+    batch moved so that it stays a margin (tol / 2, up to a twentieth of the bracket) inside
+    the bracket's ends: a right estimate closes the bracket in one step. Without a parabola
+    root: the secant's root and a batch splitting the bracket; a bisection-like batch when
+    two steps did not halve the bracket."""
+    if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or quad is None:
+        # a bisection-like batch; without a third point, the secant's estimate and the
+        # batch splitting the bracket (the bracket at least halves)
+        batch = [a + i * (b - a) / (width + 1) for i in range(1, width + 1)]
+        if quad is None:
+            batch[min(range(width), key=lambda i: abs(batch[i] - secant))] = \
+                min(max(secant, a + 0.5 * tol), b - 0.5 * tol)
+        return [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch], secant
+    delta = min(max(CLOSE * tol, 0.5 * abs(quad - secant)), 0.25 * (b - a))
+    margin = max(0.5 * tol, min(delta, 0.05 * (b - a)))
+    x = min(max(quad, a + margin + delta), b - margin - delta)
+    return [x - delta + 2.0 * delta * i / (width - 1) for i in range(width)], x
+
+
+def _shrink(evaluate: Callable[[list[float]], None], seen: dict, a: float, b: float,
+            rtol: float, width_of: Callable[[], int]) -> tuple[float, float, float]:
+    """(root, a, b): shrink the sign change [a, b] of the evaluated sigmas `seen` ({omega:
+    sigma}, updated by evaluate(omegas)) until b - a <= 2 rtol min(a, b). Each step: the root
+    estimate, the root in (a, b) of the parabola through a, b and the evaluated omega next
+    nearest to the secant's root (`_quadratic_root`; the secant when there is none); then
+    width_of() omegas: one (`_serial_omega`) or a batch (`_batch_omegas`); the new bracket is
+    the sign change among the evaluated omegas nearest the estimate. The root returned is the
+    secant's in the final bracket."""
     widths = [b - a]
+    moved: list[str] = []          # the end ("a" or "b") each one-omega step replaced
     while True:
         s_a, s_b = seen[a], seen[b]
         if s_a == 0.0 or s_b == 0.0:
@@ -314,29 +268,66 @@ def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float,
         tol = rtol * min(abs(a), abs(b))
         if b - a <= 2.0 * tol:
             return min(max(secant, a), b), a, b
-        x, quad = secant, None
         others = sorted((w for w in seen if w not in (a, b)), key=lambda w: abs(w - secant))
+        quad = None
         if others:
             quad = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
-        if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or quad is None:
-            # a bisection-like batch; without a third point, the secant's estimate and the
-            # batch splitting the bracket (the bracket at least halves)
-            batch = [a + i * (b - a) / (width + 1) for i in range(1, width + 1)]
-            if quad is None:
-                batch[min(range(width), key=lambda i: abs(batch[i] - secant))] = \
-                    min(max(secant, a + 0.5 * tol), b - 0.5 * tol)
-            batch = [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch]
+        width = max(1, int(width_of()))
+        if width >= 2:
+            batch, x = _batch_omegas(a, b, secant, quad, tol, widths, width)
         else:
-            x = quad
-            delta = min(max(CLOSE * tol, 0.5 * abs(quad - secant)), 0.25 * (b - a))
-            margin = max(0.5 * tol, min(delta, 0.05 * (b - a)))
-            x = min(max(x, a + margin + delta), b - margin - delta)
-            batch = [x - delta + 2.0 * delta * i / (width - 1) for i in range(width)]
+            x = secant if quad is None else quad
+            batch = [_serial_omega(a, s_a, b, s_b, x, tol, widths, moved)]
         evaluate(batch)
         inside = sorted(w for w in seen if a <= w <= b)
         changes = [(wl, wr) for wl, wr in zip(inside, inside[1:]) if seen[wl] * seen[wr] <= 0.0]
-        a, b = min(changes, key=lambda c: abs(0.5 * (c[0] + c[1]) - x))
+        a_new, b = min(changes, key=lambda c: abs(0.5 * (c[0] + c[1]) - x))
+        moved = [] if width >= 2 else moved + ["a" if a_new != a else "b"]
+        a = a_new
         widths.append(b - a)
+
+
+def bracketed_root(sigma: Callable[[float], float], lo: float, hi: float,
+                   rtol: float) -> tuple[float, float, float]:
+    """(root, b_lo, b_hi): the root of sigma(omega) in [lo, hi] to the relative precision rtol
+    and the final bracket, the closest evaluated omegas on either side of the root, with
+    b_hi - b_lo <= 2 rtol omega (the uncertainty, half the bracket, is at most rtol omega).
+    A sign change is found first (`_sign_change`: two interior omegas, then secant steps),
+    then shrunk one omega at a time (`_shrink`: quadratic interpolation, closing steps,
+    bisection as the safeguard); no omega is evaluated twice. Raises BracketError when sigma
+    has the same sign all the way to an end of the bracket. The omegas asked for are a
+    deterministic function of the sigmas returned (a resumed search asks for the same ones)."""
+    return batched_root(lambda ws: [sigma(w) for w in ws], lo, hi, rtol, 1)
+
+
+def batched_root(evaluate_many: Callable[[list[float]], list[float]], lo: float, hi: float,
+                 rtol: float, width) -> tuple[float, float, float]:
+    """bracketed_root with `width` omegas per step, for evaluating them at the same time:
+    (root, b_lo, b_hi) with b_hi - b_lo <= 2 rtol omega. evaluate_many(omegas) returns their
+    sigmas (in order). width: an int, or a callable returning the omegas the next step may
+    evaluate (read before the sign change, then before every step: a search that gets worker
+    slots while it runs). The sign change: with width 1 `_sign_change`, else
+    `_batch_sign_change` (the same first two omegas, the thirds, for width 1 and 2); then
+    `_shrink`, each step one omega or a batch as the width is then. Deterministic in the
+    sigmas returned and the widths read; no omega is evaluated twice. A fixed width 1 is
+    bracketed_root."""
+    width_of = width if callable(width) else (lambda: width)
+    seen: dict[float, float] = {}
+
+    def evaluate(ws: list[float]) -> None:
+        new = [w for w in dict.fromkeys(ws) if w not in seen]
+        for w, s in zip(new, evaluate_many(new)):
+            seen[w] = s
+
+    first = max(1, int(width_of()))
+    if first < 2:
+        def one(w: float) -> float:
+            evaluate([w])
+            return seen[w]
+        a, _, b, _ = _sign_change(one, lo, hi)
+    else:
+        a, b = _batch_sign_change(evaluate, seen, lo, hi, first)
+    return _shrink(evaluate, seen, a, b, rtol, width_of)
 
 
 def _seeded(seed: tuple | None) -> StabilityPoint | None:
@@ -376,10 +367,11 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         interpolated (floquet.interpolated_start), instead of a full transient from the
         initial state.
     parallel, executor: `parallel` omegas per search step (batched_root), the first computed
-        here and the others submitted to `executor` (a concurrent.futures executor with
-        parallel - 1 workers; `build` must then pickle); a broken executor (a dead worker
-        process) is dropped and its omegas computed here. parallel 1: bracketed_root, one
-        omega at a time."""
+        here and the others submitted to `executor` (a concurrent.futures executor with at
+        least parallel - 1 workers; `build` must then pickle); a broken executor (a dead
+        worker process) is dropped and its omegas computed here. parallel 1: bracketed_root,
+        one omega at a time; a callable: read before every step (the worker slots the
+        runner grants the point while it runs, runner/stability.py)."""
     points: list[StabilityPoint] = []
     known = dict(known or {})
 
@@ -410,6 +402,9 @@ def critical_omega(build: Callable, lo: float, hi: float, rtol: float = 1e-3,
         points.extend(found[w] for w in omegas)
         return [found[w].growth_rate for w in omegas]
 
-    width = max(1, int(parallel)) if executor is not None else 1
+    def width() -> int:
+        if executor is None:
+            return 1
+        return max(1, int(parallel() if callable(parallel) else parallel))
     root, b_lo, b_hi = batched_root(evaluate_many, lo, hi, rtol, width)
     return CriticalSearch(root, b_lo, b_hi, points)
