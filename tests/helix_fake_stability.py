@@ -8,11 +8,14 @@ search is scipy's brentq on the bracket of the point's protocol to its target, l
 helix_cli.stability.search.critical_omega: deterministic, so a resumed search asks for the
 same omegas. Omegas in `known` are not evaluated; on_point gets every new one. The bracket
 raises a BracketError-like ValueError when sigma has one sign at both ends.
-With an `executor` (the runner's OmegaPool, given to a point that runs alone with spare worker
-slots), sigma at the bracket's top end is computed there, in another process, while this one
-computes the bottom end.
-HELIX_FAKE_STAB_SLEEP: seconds per evaluated omega (kill tests); HELIX_FAKE_STAB_LOG: a file
-that gets one line "pid omega" per evaluated omega (race and resume tests).
+With an `executor` (the runner's OmegaPool) and a `parallel` above 1 at the start (a point
+that runs alone with spare worker slots), sigma at the bracket's top end is computed there, in
+another process, while this one computes the bottom end; every later omega read while
+`parallel` (an int or a callable, as search.critical_omega takes it) is above its value at
+the start (slots granted while the point runs) is computed there too.
+HELIX_FAKE_STAB_SLEEP: seconds per evaluated omega (kill tests), times 5 for the points whose
+wall.distance_ratio is listed in HELIX_FAKE_STAB_SLOW (comma-separated); HELIX_FAKE_STAB_LOG:
+a file that gets one line "pid omega D_bar" per evaluated omega (race and resume tests).
 """
 
 from __future__ import annotations
@@ -86,12 +89,15 @@ def _evaluate(point, omega: float) -> FakePoint:
     mode = np.zeros((dim, 3), dtype=complex)
     mode[: 3 * (n - 2), 0] = np.sin(np.linspace(0, np.pi, 3 * (n - 2))) * (1 + 0.5j)
     sleep = float(os.environ.get("HELIX_FAKE_STAB_SLEEP", "0") or 0)
+    slow = [float(x) for x in os.environ.get("HELIX_FAKE_STAB_SLOW", "").split(",") if x]
     if sleep:
-        time.sleep(sleep)
+        d = point.wall_distance_ratio
+        time.sleep(sleep * (5.0 if d is not None and any(abs(d - x) < 1e-9 for x in slow)
+                            else 1.0))
     log = os.environ.get("HELIX_FAKE_STAB_LOG")
     if log:
         with open(log, "a") as fh:
-            fh.write(f"{os.getpid()} {omega!r}\n")
+            fh.write(f"{os.getpid()} {omega!r} {point.wall_distance_ratio}\n")
     return FakePoint(omega, sigma, _Mult(mu, mode, 30, span), _Orbit(1e-11),
                      evaluations={"orbit": 12, "arnoldi": 30})
 
@@ -101,18 +107,27 @@ def analyse(point, on_point=None, known=None, **kwargs) -> FakeResult:
     known = dict(known or {})
     points = []
 
+    executor = kwargs.get("executor")
+    parallel = kwargs.get("parallel", 1)
+
+    def width() -> int:
+        return int(parallel() if callable(parallel) else parallel)
+    start = width() if executor is not None else 1
+
     def sigma(w):
         q = known.get(w)
         if q is None:
-            q = _evaluate(point, w)
+            if executor is not None and width() > start:
+                q = executor.submit(_evaluate, point, w).result()
+            else:
+                q = _evaluate(point, w)
             if on_point is not None:
                 on_point(q)
         points.append(q)
         return q.growth_rate
 
     lo, hi = p.omega_lo, p.omega_hi
-    executor = kwargs.get("executor")
-    if executor is not None and hi not in known:
+    if start > 1 and hi not in known:
         remote = executor.submit(_evaluate, point, hi)
         s_lo = sigma(lo)
         known[hi] = remote.result()

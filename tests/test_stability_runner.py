@@ -123,7 +123,8 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
                                                                  tmp_path):
     """One point, --workers 2: the point's worker gets an OmegaPool of one helper process (the
     coordinator's spare slot); the fake computes the bracket's top end there. Two points: no
-    spare slot, each worker computes its point alone."""
+    spare slot at the start, each worker starts its point alone (a slot freed later may be
+    granted: test_a_point_gets_the_slot_another_point_freed)."""
     one = STAB_YAML.replace("[0.2, 0.342]", "[0.342]")
     log = tmp_path / "omegas.log"
     env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(log))
@@ -144,10 +145,37 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
                        capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     _check_stored(url2)
-    per_pid = {}
-    for pid, w in _log_omegas(two):
-        per_pid.setdefault(pid, []).append(w)
-    assert len(per_pid) <= 2, f"two points on two workers used {len(per_pid)} processes"
+    by_point = {}
+    for pid, _, d in _log_omegas(two, dbar=True):
+        by_point.setdefault(d, []).append(pid)
+    firsts = {d: pids[0] for d, pids in by_point.items()}
+    assert len(set(firsts.values())) == 2, \
+        f"two points on two workers: the first omega of each point by {firsts} (want each " \
+        f"point's own worker: no slot is spare at the start)"
+
+
+def test_a_point_gets_the_slot_another_point_freed(write_exp, sqlite_url, tmp_path):
+    """Two points on --workers 2, the one at D_bar = 0.2 five times slower: when the other
+    ends and nothing is left to claim, the coordinator grants its slot to the running point
+    (logged), whose later omegas the fake then computes in a helper process; every process
+    has ended when helix run returns, and both points are stored as usual."""
+    log = tmp_path / "omegas.log"
+    env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(log), HELIX_FAKE_STAB_SLEEP="0.1",
+               HELIX_FAKE_STAB_SLOW="0.2")
+    r = subprocess.run(patched("run", write_exp(STAB_YAML), "--db", sqlite_url, "--workers", 2),
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    out = r.stdout + r.stderr
+    assert "freed worker slot(s) granted (now 2 omegas per search step)" in out, out[-3000:]
+    _check_stored(sqlite_url)
+    rows = _log_omegas(log, dbar=True)
+    slow = [pid for pid, _, d in rows if d == 0.2]
+    fast = {pid for pid, _, d in rows if d == 0.342}
+    assert len(set(slow)) == 2 and slow[0] != slow[-1], \
+        f"the slow point's omegas by process: {slow} (want its worker, then a helper)"
+    assert len(fast) == 1, f"the fast point's omegas by {fast}"
+    for pid in set(slow) | fast:
+        assert not _alive(pid), f"process {pid} still alive after helix run returned"
 
 
 @pytest.mark.ci_variants("SIGKILL")
@@ -209,11 +237,15 @@ def _wait_for_rows(url, proc, n: int, limit: float = 120.0) -> None:
         time.sleep(0.05)
 
 
-def _log_omegas(path) -> list[tuple[int, float]]:
+def _log_omegas(path, dbar: bool = False) -> list[tuple]:
+    """(pid, omega) per line of the fake's log, with dbar (pid, omega, D_bar or None)."""
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [(int(a), float(b)) for a, b in (line.split() for line in fh if line.strip())]
+        rows = [line.split() for line in fh if line.strip()]
+    if dbar:
+        return [(int(r[0]), float(r[1]), None if r[2] == "None" else float(r[2])) for r in rows]
+    return [(int(r[0]), float(r[1])) for r in rows]
 
 
 @pytest.mark.ci_variants("sqlite-workers2", "postgresql-serial")

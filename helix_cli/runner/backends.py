@@ -16,6 +16,8 @@ gives a `Backend`: one executor session, replaced when it breaks. A Backend
                   stability point alone then evaluates several omegas at once, using the
                   slots no queued run takes; a Dask worker's processes are daemonic)
   remote          True when a worker's start event names the host and pid that own a row
+  grant_cell(n)   a shared integer (.value = n) the coordinator raises when it grants a
+                  running stability point worker slots that freed up (pool only; else None)
 
 Serial: the Task runs in this process at submit(); its events reach `handle` at once.
 Pool:   a spawn-context ProcessPoolExecutor; events through a Manager queue.
@@ -56,6 +58,10 @@ class Backend:
         pass
 
     def lost(self) -> str | None:
+        return None
+
+    def grant_cell(self, slots: int):
+        """None: this backend cannot grant a running task more slots."""
         return None
 
     def broke(self, exc: BaseException) -> bool:
@@ -133,6 +139,11 @@ class PoolBackend(Backend):
 
     def submit(self, task: Task) -> cf.Future:
         return self.ex.submit(execute_task, task, self.chan)
+
+    def grant_cell(self, slots: int):
+        """A Manager integer: the worker slots a stability task may use now (the task reads
+        it before every search step; runner/stability.py)."""
+        return self.manager.Value("i", int(slots))
 
     def poll(self) -> None:
         while self._lost is None:

@@ -171,9 +171,12 @@ class Coordinator:
         self.log(f"run {old} [{pl.label()}]: {why}; retrying it as run {rid}")
         return True
 
-    def task(self, p: PlannedRun, solver: Solver, spare: int = 1) -> Task:
+    def task(self, p: PlannedRun, solver: Solver, spare: int = 1, cell=None,
+             capacity: int = 1) -> Task:
         """The Task of run p; spare: the backend's worker slots p may use (a stability point
-        then evaluates that many omegas per search step, runner/stability.py OmegaPool)."""
+        then evaluates that many omegas per search step, runner/stability.py OmegaPool);
+        cell: the backend's grant_cell, through which slots that free up later are granted
+        (up to `capacity` omegas per step), or None."""
         job = None
         if p.plan.protocol_kind == "stability":
             from helix_cli.runner.stability import StabilityJob
@@ -182,9 +185,28 @@ class Coordinator:
                 self.log(f"run {p.run_id} [{p.plan.label()}]: {len(known)} evaluated omega(s) "
                          "taken over from earlier attempts (not computed again)")
             job = StabilityJob(p.plan.point, tuple(known), self.stability,
-                               parallel=max(1, int(spare)))
+                               parallel=max(1, int(spare)), slots=cell,
+                               capacity=max(1, int(capacity)))
         return Task(p.run_id, p.plan.spec, solver, p.plan.scales, self.opts.sample_batch,
                     self.opts.commit_seconds, self.opts.heartbeat_seconds, stability=job)
+
+
+def _grant_free_slots(coord: Coordinator, backend, inflight: dict, slots: dict,
+                      cells: dict) -> None:
+    """Nothing is left to claim: the worker slots that freed up go to the running stability
+    point started last (its search then evaluates that many more omegas per step)."""
+    free = backend.capacity - sum(slots.values())
+    if free <= 0 or not cells:
+        return
+    fut = list(cells)[-1]
+    try:
+        cells[fut].value = slots[fut] + free
+    except Exception:  # noqa: BLE001 - a Manager that broke: the pool's loss is handled
+        return
+    slots[fut] += free
+    p = inflight[fut]
+    coord.log(f"run {p.run_id} [{p.plan.label()}]: {free} freed worker slot(s) granted "
+              f"(now {slots[fut]} omegas per search step)")
 
 
 def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) -> None:
@@ -200,6 +222,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
         coord.remote = backend.remote
         inflight: dict = {}
         slots: dict = {}                # future -> worker slots its task uses
+        cells: dict = {}                # future -> grant cell of a running stability task
         unsent: list[PlannedRun] = []   # claimed, but the pool broke before it took them
         broken: str | None = None
         try:
@@ -209,13 +232,18 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                     queue.remove(p)
                     if coord.claim(p):
                         # a stability point may use the slots no queued run will take
+                        nests = getattr(backend, "nests", False)
                         spare = (backend.capacity - sum(slots.values()) - len(batch)
-                                 if getattr(backend, "nests", False) else 1)
+                                 if nests else 1)
                         try:
-                            task = coord.task(p, solver, spare)
+                            cell = (backend.grant_cell(max(1, spare)) if nests and
+                                    p.plan.protocol_kind == "stability" else None)
+                            task = coord.task(p, solver, spare, cell, backend.capacity)
                             fut = backend.submit(task)
                             inflight[fut] = p
                             slots[fut] = task.stability.parallel if task.stability else 1
+                            if cell is not None:
+                                cells[fut] = cell
                         except Exception as exc:  # noqa: BLE001 - a pool that broke meanwhile
                             if not backend.broke(exc):
                                 raise
@@ -242,6 +270,7 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                         wr = WorkerResult(p.run_id, "failed", message=describe(exc))
                     del inflight[fut]
                     slots.pop(fut, None)
+                    cells.pop(fut, None)
                     if wr.rows or wr.snaps:
                         coord.data(p.run_id, wr.rows, wr.snaps)
                     if wr.stab_rows:
@@ -249,6 +278,8 @@ def execute(coord: Coordinator, conn, todo: list[PlannedRun], solver: Solver) ->
                     coord.finish(wr)
                 if broken:
                     break
+                if done and not batch:
+                    _grant_free_slots(coord, backend, inflight, slots, cells)
                 coord.beat_waiting()
         finally:
             backend.close(abort=broken is not None or bool(inflight))

@@ -34,6 +34,8 @@ class StabilityJob:
     analyse: Callable | None = None
     kwargs: dict = field(default_factory=dict)
     parallel: int = 1                  # omegas per search step (OmegaPool below when > 1)
+    slots: object | None = None        # shared .value: the slots granted now (>= parallel)
+    capacity: int = 1                  # at most that many omegas per step (the pool's size)
 
 
 def point_omega_b(point, on_point=None, known=None, **kwargs):
@@ -66,9 +68,11 @@ class KnownPoint:
 
 class OmegaPool:
     """The helper processes of one stability run that evaluates several omegas per search
-    step (search.critical_omega's executor): `workers` spawned processes with the pool
+    step (search.critical_omega's executor): up to `workers` spawned processes with the pool
     workers' initializer (one BLAS thread, Ctrl-C ignored, exit when this process is gone:
-    worker.watch_parent), started on entry and ended on exit; on an exception (a failed
+    worker.watch_parent), each started when a step first needs it (ProcessPoolExecutor
+    spawns on demand: a point granted slots only later starts them then) and ended on exit;
+    on an exception (a failed
     point, Ctrl-C, SIGTERM turned into an exception) they are terminated at once rather than
     waited for. workers 0: no processes, `executor` None."""
 
@@ -97,6 +101,23 @@ class OmegaPool:
             abort_process_pool(ex)
 
 
+def granted_width(job: StabilityJob, most: int):
+    """The search's `parallel`: job.parallel, or with a shared `slots` cell a callable that
+    reads the slots granted now (between 1 and `most`; the last value read when the cell
+    cannot be read, e.g. the coordinator's Manager is gone)."""
+    if job.slots is None:
+        return job.parallel
+    last = [max(1, min(most, job.parallel))]
+
+    def width() -> int:
+        try:
+            last[0] = max(1, min(most, int(job.slots.value)))
+        except Exception:  # noqa: BLE001 - a Manager that is gone: keep what was granted
+            pass
+        return last[0]
+    return width
+
+
 def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:
     """Run the job's analysis; emit(row) (a stability_results row, store/repository.py
     stability_row) after each newly evaluated omega, with its wall time. Returns the result:
@@ -115,9 +136,10 @@ def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> di
         emit(row)
 
     known = {float(k.omega): KnownPoint.of(k) for k in job.known}
-    with OmegaPool(job.parallel - 1) as pool:
+    most = max(job.parallel, job.capacity) if job.slots is not None else job.parallel
+    with OmegaPool(most - 1) as pool:            # helper processes start when first used
         extra = {} if pool.executor is None else {"executor": pool.executor,
-                                                  "parallel": job.parallel}
+                                                  "parallel": granted_width(job, most)}
         res = analyse(job.point, on_point=on_point, known=known, **job.kwargs, **extra)
     search = res.search
     return {"omega_b": float(res.omega_b), "omega_b_err": float(res.omega_b_err),
