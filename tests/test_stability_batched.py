@@ -104,6 +104,22 @@ def test_a_search_that_gets_a_second_slot_while_it_runs(shape, switch):
     assert again == steps
 
 
+def test_without_a_parabola_the_batch_spans_the_secant_and_the_weighted_secant():
+    """After a first batch that brackets the root (two points, no parabola yet), the next
+    batch runs from the secant's root to the secant's root with the larger |sigma| divided by
+    search.WEIGHTED, which lies on the root's side of the secant's root for a convex sigma."""
+    f, root = SHAPES["steep"], 364.1
+    steps = []
+    batched_root(lambda ws: steps.append(list(ws)) or [f(w, root) for w in ws], 250.0, 450.0,
+                 1e-3, 2)
+    (a, b), second = steps[0], steps[1]
+    s_a, s_b = f(a, root), f(b, root)
+    secant = a - s_a * (b - a) / (s_b - s_a)
+    weighted = a - s_a * (b - a) / (s_b / search.WEIGHTED - s_a)
+    assert second == pytest.approx([secant, weighted]), (second, secant, weighted)
+    assert secant < weighted and secant < root, (secant, root, weighted)
+
+
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_batched_root_without_a_sign_change_names_every_omega(sign):
     with pytest.raises(BracketError) as err:

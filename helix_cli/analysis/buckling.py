@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy import optimize, stats
 
 from helix_cli.analysis.steady import finite_series
 
@@ -176,6 +175,8 @@ def fit_buckling_times(omega, tau, sigma=None, absolute_sigma: bool = False,
     def jac(p):
         d = omega - p[0]
         return np.column_stack((p[1] / d**2, 1.0 / d)) / s[:, None]
+
+    from scipy import optimize, stats   # here: importing them costs ~1 s per helix start
 
     sol = optimize.least_squares(
         resid, x0=(wb0, c0), jac=jac, bounds=([-np.inf, 0.0], [upper, np.inf]),

@@ -30,8 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import trapezoid
-from scipy.signal import periodogram
 
 EXPERIMENT_BAND = (0.3, 0.6)     # h_bar after buckling in the experiments at D_bar = 0.143
 DEFAULT_SETTLE_FRACTION = 0.25
@@ -58,6 +56,8 @@ def dominant_period(t: np.ndarray, y: np.ndarray) -> tuple[float | None, float |
     dt = float(np.median(np.diff(t)))
     grid = np.arange(t[0], t[-1] + 0.5 * dt, dt)
     yg = np.interp(grid, t, y)
+    from scipy.signal import periodogram   # here: scipy.signal costs ~0.9 s to import
+
     f, p = periodogram(yg, fs=1.0 / dt, detrend="linear", window="hann")
     f, p = f[1:], p[1:]                      # drop the mean
     total = float(p.sum())
@@ -96,6 +96,8 @@ def post_buckling(samples: dict, tau: float | None,
         return None
     tw, hw = t[win], h[win]
     span = tw[-1] - tw[0]
+    from scipy.integrate import trapezoid   # here: ~0.7 s to import
+
     mean = float(trapezoid(hw, tw) / span)
     std = float(math.sqrt(max(trapezoid((hw - mean) ** 2, tw) / span, 0.0)))
     period, share = dominant_period(tw, hw)

@@ -26,7 +26,6 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy import stats
 
 from helix_cli.analysis.grouping import group_key, group_runs, same_ratio
 from helix_cli.analysis.buckling import (
@@ -137,6 +136,8 @@ def fit_inverse_distance(D_bar, dF, sigma=None, absolute_sigma: bool = False
     C = float(np.sum(w * x * y) / sxx)
     r = y - C * x
     dof = n - 1
+    from scipy import stats     # here: importing it costs ~1 s per helix start
+
     if absolute_sigma:
         var, q = 1.0 / sxx, stats.norm.ppf(0.975)
     else:

@@ -223,8 +223,12 @@ def _serial_omega(a: float, s_a: float, b: float, s_b: float, x: float, tol: flo
     return min(max(x, a + 0.5 * tol), b - 0.5 * tol)
 
 
+WEIGHTED = 4.0     # _batch_omegas without a parabola: the far end's sigma divided by this
+
+
 def _batch_omegas(a: float, b: float, secant: float, quad: float | None, tol: float,
-                  widths: list[float], width: int) -> tuple[list[float], float]:
+                  widths: list[float], width: int, sigmas: tuple = (0.0, 0.0)
+                  ) -> tuple[list[float], float]:
     """(omegas, root estimate) of a step of `width` omegas in the sign change [a, b]
     (`_shrink`): `width` omegas evenly over x +- delta around the parabola's root x,
     delta = max(CLOSE tol, e), e half the distance between the parabola's and the secant's
@@ -232,15 +236,23 @@ def _batch_omegas(a: float, b: float, secant: float, quad: float | None, tol: fl
     functions of tests/test_stability_batched.py), at most a quarter of the bracket, the
     batch moved so that it stays a margin (tol / 2, up to a twentieth of the bracket) inside
     the bracket's ends: a right estimate closes the bracket in one step. Without a parabola
-    root: the secant's root and a batch splitting the bracket; a bisection-like batch when
-    two steps did not halve the bracket."""
+    root: `width` omegas from the secant's root x_s to x_w, the secant's root with the end of
+    larger |sigma| given a WEIGHTED-th of its sigma (x_w is on the root's side of x_s when
+    sigma is convex, as the growth rates measured are; before session 8 the second omega
+    split the bracket instead, and at fig7's D_bar = 0.273 point, bracket 200-600, it was
+    sigma_bar(422.2) = +10.4, no use to the search); a bisection-like batch when two steps
+    did not halve the bracket."""
+    if quad is None and not (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]):
+        # no third point: from the secant's root x_s to x_w, the secant with the larger |sigma|
+        # divided by WEIGHTED (where a root of a convex or concave sigma lies beyond x_s)
+        s_a, s_b = sigmas
+        f_a, f_b = ((s_a / WEIGHTED, s_b) if abs(s_a) > abs(s_b) else (s_a, s_b / WEIGHTED))
+        far = a - f_a * (b - a) / (f_b - f_a)
+        batch = [secant + (far - secant) * i / (width - 1) for i in range(width)]
+        return [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch], secant
     if (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]) or quad is None:
-        # a bisection-like batch; without a third point, the secant's estimate and the
-        # batch splitting the bracket (the bracket at least halves)
+        # a bisection-like batch (the bracket at least halves)
         batch = [a + i * (b - a) / (width + 1) for i in range(1, width + 1)]
-        if quad is None:
-            batch[min(range(width), key=lambda i: abs(batch[i] - secant))] = \
-                min(max(secant, a + 0.5 * tol), b - 0.5 * tol)
         return [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch], secant
     delta = min(max(CLOSE * tol, 0.5 * abs(quad - secant)), 0.25 * (b - a))
     margin = max(0.5 * tol, min(delta, 0.05 * (b - a)))
@@ -274,7 +286,7 @@ def _shrink(evaluate: Callable[[list[float]], None], seen: dict, a: float, b: fl
             quad = _quadratic_root([(a, s_a), (b, s_b), (others[0], seen[others[0]])], a, b)
         width = max(1, int(width_of()))
         if width >= 2:
-            batch, x = _batch_omegas(a, b, secant, quad, tol, widths, width)
+            batch, x = _batch_omegas(a, b, secant, quad, tol, widths, width, (s_a, s_b))
         else:
             x = secant if quad is None else quad
             batch = [_serial_omega(a, s_a, b, s_b, x, tol, widths, moved)]
