@@ -132,7 +132,8 @@ def test_lost_manager_marks_runs_interrupted_never_failed(write_exp, db_url):
     proc = start(path, db_url, 2)
     procs = [psutil.Process(pid) for pid in children(proc, 3)]
     spawned = [p for p in procs if "resource_tracker" not in " ".join(p.cmdline())]
-    manager = min(spawned, key=lambda p: p.create_time())   # started before the pool
+    # the pool's workers spawn first, the Manager while they import (PoolBackend, warm_up)
+    manager = max(spawned, key=lambda p: p.create_time())
     manager.send_signal(signal.SIGKILL)
     try:
         out, err = proc.communicate(timeout=240)

@@ -122,9 +122,8 @@ def test_helix_run_stability_with_two_workers(write_exp, db_url):
 def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlite_url,
                                                                  tmp_path):
     """One point, --workers 2: the point's worker gets an OmegaPool of one helper process (the
-    coordinator's spare slot); the fake computes the bracket's top end there. Two points: no
-    spare slot at the start, each worker starts its point alone (a slot freed later may be
-    granted: test_a_point_gets_the_slot_another_point_freed)."""
+    coordinator's spare slot); the fake computes the bracket's top end there. (Two points:
+    test_a_point_gets_the_slot_another_point_freed.)"""
     one = STAB_YAML.replace("[0.2, 0.342]", "[0.342]")
     log = tmp_path / "omegas.log"
     env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(log))
@@ -138,20 +137,6 @@ def test_a_point_alone_uses_the_spare_worker_for_a_second_omega(write_exp, sqlit
         f"{counts}, want one by the helper (the bracket's top end) and the rest by the worker"
     for pid in set(pids):
         assert not _alive(pid), f"process {pid} still alive after helix run returned"
-    two = tmp_path / "two.log"
-    env = dict(os.environ, HELIX_FAKE_STAB_LOG=str(two))
-    url2 = sqlite_url.replace(".sqlite", "-2.sqlite")
-    r = subprocess.run(patched("run", write_exp(STAB_YAML), "--db", url2, "--workers", 2),
-                       capture_output=True, text=True, timeout=300, env=env)
-    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
-    _check_stored(url2)
-    by_point = {}
-    for pid, _, d in _log_omegas(two, dbar=True):
-        by_point.setdefault(d, []).append(pid)
-    firsts = {d: pids[0] for d, pids in by_point.items()}
-    assert len(set(firsts.values())) == 2, \
-        f"two points on two workers: the first omega of each point by {firsts} (want each " \
-        f"point's own worker: no slot is spare at the start)"
 
 
 def test_a_point_gets_the_slot_another_point_freed(write_exp, sqlite_url, tmp_path):
@@ -173,7 +158,9 @@ def test_a_point_gets_the_slot_another_point_freed(write_exp, sqlite_url, tmp_pa
     fast = {pid for pid, _, d in rows if d == 0.342}
     assert len(set(slow)) == 2 and slow[0] != slow[-1], \
         f"the slow point's omegas by process: {slow} (want its worker, then a helper)"
-    assert len(fast) == 1, f"the fast point's omegas by {fast}"
+    assert len(fast) == 1 and slow[0] not in fast, \
+        f"the fast point's omegas by {fast}, the slow one's by {slow}: want two workers, " \
+        f"no helper at the start (no slot is spare then)"
     for pid in set(slow) | fast:
         assert not _alive(pid), f"process {pid} still alive after helix run returned"
 

@@ -36,8 +36,8 @@ from multiprocessing.managers import SyncManager
 from typing import Callable
 
 from helix_cli.runner.model import stop_if_requested
-from helix_cli.runner.worker import (CoordinatorFailed, Task, child_init, execute_task,
-                                     worker_init)
+from helix_cli.runner.processes import child_init, warm_up, worker_init
+from helix_cli.runner.worker import CoordinatorFailed, Task, execute_task
 
 Handle = Callable[[tuple], None]
 
@@ -128,13 +128,19 @@ class PoolBackend(Backend):
     def __init__(self, handle: Handle, workers: int):
         ctx = mp.get_context("spawn")
         self._handle = handle
-        self.manager = SyncManager(ctx=ctx)
-        self.manager.start(child_init)
-        self.chan = self.manager.Queue()
         self.capacity = workers
         self.nests = True        # its workers may start helper processes (OmegaPool)
         self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                          initializer=worker_init)
+        # the workers spawn and import while the Manager starts (processes.warm_up)
+        self._warm = [self.ex.submit(warm_up) for _ in range(workers)]
+        self.manager = SyncManager(ctx=ctx)
+        try:
+            self.manager.start(child_init)
+            self.chan = self.manager.Queue()
+        except BaseException:
+            abort_process_pool(self.ex)
+            raise
         self._lost: str | None = None
 
     def submit(self, task: Task) -> cf.Future:

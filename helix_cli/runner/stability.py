@@ -85,7 +85,7 @@ class OmegaPool:
             import concurrent.futures as cf
             import multiprocessing as mp
 
-            from helix_cli.runner.worker import worker_init
+            from helix_cli.runner.processes import worker_init
             self.executor = cf.ProcessPoolExecutor(self.workers, mp.get_context("spawn"),
                                                    initializer=worker_init)
         return self

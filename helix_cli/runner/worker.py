@@ -24,11 +24,12 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from helix_cli.runner.model import Solver
+from helix_cli.runner.processes import (PARENT_POLL_S, child_init, one_blas_thread,  # noqa: F401
+                                        watch_parent, worker_init)
 from helix_cli.scales import Scales
 from helix_cli.simulation import SimulationResult, SimulationSpec
 from helix_cli.store.repository import sample_row, snapshot_row
 
-PARENT_POLL_S = 0.5   # a pool worker checks this often whether its coordinator is alive
 
 
 class ChannelLost(Exception):
@@ -135,7 +136,6 @@ def execute_task(task: Task, channel) -> WorkerResult:
     """Run one simulation; report through `channel.put` (see the module docstring).
     A solver exception is a failed run; a broken channel an interrupted one. A
     KeyboardInterrupt (or any BaseException) flushes what was computed and propagates."""
-    from threadpoolctl import threadpool_limits
 
     from helix_cli.runner.planning import hostname
     host, pid = hostname(), os.getpid()
@@ -166,7 +166,7 @@ def execute_task(task: Task, channel) -> WorkerResult:
     try:
         put(("start", task.run_id, host, pid))
         beat = _Beat(put, task.run_id, task.heartbeat)
-        with threadpool_limits(limits=1):
+        with one_blas_thread():
             if task.stability is not None:
                 from helix_cli.runner.stability import run_stability
                 out.stability = run_stability(task.stability, task.scales, emit_stab)
@@ -200,31 +200,3 @@ def execute_task(task: Task, channel) -> WorkerResult:
     return out
 
 
-# ------------------------------------------------------------------- pool processes
-def watch_parent(poll: float = PARENT_POLL_S) -> None:
-    """In a child process: exit at once when the parent (the coordinator) is gone, e.g.
-    after a SIGKILL of the coordinator (the child is then re-parented)."""
-    parent = os.getppid()
-
-    def loop():
-        while True:
-            time.sleep(poll)
-            if os.getppid() != parent:
-                os._exit(70)
-    threading.Thread(target=loop, daemon=True, name="helix-parent-watch").start()
-
-
-def child_init() -> None:
-    """Initializer of the coordinator's helper processes (the Manager): Ctrl-C and SIGTERM
-    are the coordinator's to handle; die with the coordinator."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    watch_parent()
-
-
-def worker_init() -> None:
-    """Process-pool initializer: BLAS pinned to one thread; Ctrl-C is the coordinator's;
-    the worker exits when the coordinator is gone."""
-    from threadpoolctl import threadpool_limits
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threadpool_limits(limits=1)
-    watch_parent()
