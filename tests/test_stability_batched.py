@@ -106,18 +106,21 @@ def test_a_search_that_gets_a_second_slot_while_it_runs(shape, switch):
 
 def test_without_a_parabola_the_batch_spans_the_secant_and_the_weighted_secant():
     """After a first batch that brackets the root (two points, no parabola yet), the next
-    batch runs from the secant's root to the secant's root with the larger |sigma| divided by
-    search.WEIGHTED, which lies on the root's side of the secant's root for a convex sigma."""
-    f, root = SHAPES["steep"], 364.1
-    steps = []
-    batched_root(lambda ws: steps.append(list(ws)) or [f(w, root) for w in ws], 250.0, 450.0,
-                 1e-3, 2)
-    (a, b), second = steps[0], steps[1]
-    s_a, s_b = f(a, root), f(b, root)
-    secant = a - s_a * (b - a) / (s_b - s_a)
-    weighted = a - s_a * (b - a) / (s_b / search.WEIGHTED - s_a)
-    assert second == pytest.approx([secant, weighted]), (second, secant, weighted)
-    assert secant < weighted and secant < root, (secant, root, weighted)
+    batch runs from the secant's root to the secant's root with the unstable end's sigma
+    divided by search.WEIGHTED, on the root's side of the secant's root for a convex sigma
+    (also when the stable end's |sigma| is the larger, as at fig7's no-wall point)."""
+    for shape, root in (("steep", 364.1), ("convex", 380.0)):
+        f = SHAPES[shape]
+        steps = []
+        batched_root(lambda ws: steps.append(list(ws)) or [f(w, root) for w in ws], 250.0,
+                     450.0, 1e-3, 2)
+        (a, b), second = steps[0], steps[1]
+        s_a, s_b = f(a, root), f(b, root)
+        secant = a - s_a * (b - a) / (s_b - s_a)
+        weighted = a - s_a * (b - a) / (s_b / search.WEIGHTED - s_a)
+        assert second == pytest.approx([secant, weighted]), (shape, second, secant, weighted)
+        assert secant < weighted and secant < root, (shape, secant, root, weighted)
+    assert abs(f(250.0 + 200 / 3, 380.0)) > abs(f(450.0 - 200 / 3, 380.0))   # stable end larger
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])

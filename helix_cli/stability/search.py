@@ -223,7 +223,7 @@ def _serial_omega(a: float, s_a: float, b: float, s_b: float, x: float, tol: flo
     return min(max(x, a + 0.5 * tol), b - 0.5 * tol)
 
 
-WEIGHTED = 4.0     # _batch_omegas without a parabola: the far end's sigma divided by this
+WEIGHTED = 4.0     # _batch_omegas without a parabola: the unstable end's sigma over this
 
 
 def _batch_omegas(a: float, b: float, secant: float, quad: float | None, tol: float,
@@ -236,17 +236,17 @@ def _batch_omegas(a: float, b: float, secant: float, quad: float | None, tol: fl
     functions of tests/test_stability_batched.py), at most a quarter of the bracket, the
     batch moved so that it stays a margin (tol / 2, up to a twentieth of the bracket) inside
     the bracket's ends: a right estimate closes the bracket in one step. Without a parabola
-    root: `width` omegas from the secant's root x_s to x_w, the secant's root with the end of
-    larger |sigma| given a WEIGHTED-th of its sigma (x_w is on the root's side of x_s when
-    sigma is convex, as the growth rates measured are; before session 8 the second omega
-    split the bracket instead, and at fig7's D_bar = 0.273 point, bracket 200-600, it was
-    sigma_bar(422.2) = +10.4, no use to the search); a bisection-like batch when two steps
-    did not halve the bracket."""
+    root: `width` omegas from the secant's root x_s to x_w, the secant's root with the
+    unstable end's sigma divided by WEIGHTED (x_w is on the root's side of x_s when sigma is
+    convex in omega, as the growth rates measured are: the chord's root comes first; before
+    session 8 the second omega split the bracket instead, and at fig7's D_bar = 0.273 point,
+    bracket 200-600, it was sigma_bar(422.2) = +10.4, no use to the search); a
+    bisection-like batch when two steps did not halve the bracket."""
     if quad is None and not (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]):
-        # no third point: from the secant's root x_s to x_w, the secant with the larger |sigma|
-        # divided by WEIGHTED (where a root of a convex or concave sigma lies beyond x_s)
+        # no third point: from the secant's root x_s to x_w, the secant with the unstable
+        # end's sigma divided by WEIGHTED (the root of a convex sigma lies on that side)
         s_a, s_b = sigmas
-        f_a, f_b = ((s_a / WEIGHTED, s_b) if abs(s_a) > abs(s_b) else (s_a, s_b / WEIGHTED))
+        f_a, f_b = ((s_a / WEIGHTED, s_b) if s_a > s_b else (s_a, s_b / WEIGHTED))
         far = a - f_a * (b - a) / (f_b - f_a)
         batch = [secant + (far - secant) * i / (width - 1) for i in range(width)]
         return [min(max(c, a + 0.5 * tol), b - 0.5 * tol) for c in batch], secant
