@@ -18,6 +18,7 @@ the default: helix_cli.stability.spec.point_omega_b.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -66,15 +67,20 @@ class KnownPoint:
                    {"stored": int(n)} if isinstance(n, int) else dict(n or {}))
 
 
+START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"   # OmegaPool's helpers
+
+
 class OmegaPool:
     """The helper processes of one stability run that evaluates several omegas per search
-    step (search.critical_omega's executor): up to `workers` spawned processes with the pool
+    step (search.critical_omega's executor): up to `workers` processes with the pool
     workers' initializer (one BLAS thread, Ctrl-C ignored, exit when this process is gone:
-    worker.watch_parent), each started when a step first needs it (ProcessPoolExecutor
-    spawns on demand: a point granted slots only later starts them then) and ended on exit;
-    on an exception (a failed
-    point, Ctrl-C, SIGTERM turned into an exception) they are terminated at once rather than
-    waited for. workers 0: no processes, `executor` None."""
+    processes.watch_parent), started when a step first needs them (a point granted slots
+    only later starts them then) and ended on exit; on an exception (a failed point, Ctrl-C,
+    SIGTERM turned into an exception) they are terminated at once rather than waited for.
+    workers 0: no processes, `executor` None. On Linux the helpers are forked from this
+    worker (`START_METHOD`): its modules and compiled kernels are loaded already, so a
+    helper computes within ~0.1 s instead of after ~2.5 s of imports (ProcessPoolExecutor
+    forks all of them at the first submit, before its own thread starts); elsewhere spawned."""
 
     def __init__(self, workers: int):
         self.workers = max(0, int(workers))
@@ -86,7 +92,7 @@ class OmegaPool:
             import multiprocessing as mp
 
             from helix_cli.runner.processes import worker_init
-            self.executor = cf.ProcessPoolExecutor(self.workers, mp.get_context("spawn"),
+            self.executor = cf.ProcessPoolExecutor(self.workers, mp.get_context(START_METHOD),
                                                    initializer=worker_init)
         return self
 
