@@ -5,6 +5,7 @@ coordinator (its workers must notice), SIGKILL of the pool's Manager."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import time
@@ -130,10 +131,13 @@ def test_lost_manager_marks_runs_interrupted_never_failed(write_exp, db_url):
     path = write_exp(LONG.replace("duration_bar: 1.0", "duration_bar: 0.5")
                      + "sweep:\n  protocol.omega_bar: [300, 320, 340]\n")
     proc = start(path, db_url, 2)
-    procs = [psutil.Process(pid) for pid in children(proc, 3)]
-    spawned = [p for p in procs if "resource_tracker" not in " ".join(p.cmdline())]
-    # the pool's workers spawn first, the Manager while they import (PoolBackend, warm_up)
-    manager = max(spawned, key=lambda p: p.create_time())
+    # the tracker, the pool's two workers and the Manager: the workers spawn first, the
+    # Manager while they import (PoolBackend, warm_up), so its spawn pipe is the newest fd
+    # (create_time ties at its 10 ms resolution)
+    procs = [psutil.Process(pid) for pid in children(proc, 4)]
+    spawned = [p for p in procs if "pipe_handle=" in " ".join(p.cmdline())]
+    manager = max(spawned, key=lambda p: int(re.search(r"pipe_handle=(\d+)",
+                                                       " ".join(p.cmdline())).group(1)))
     manager.send_signal(signal.SIGKILL)
     try:
         out, err = proc.communicate(timeout=240)

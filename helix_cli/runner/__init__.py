@@ -17,7 +17,7 @@ Only the coordinating process writes the database; the solver is a parameter
 import importlib
 
 # Names re-exported from the modules, imported on first use (PEP 562): a pool or Dask worker
-# imports helix_cli.runner.worker only, not the planning/analysis stack (scipy.stats).
+# imports helix_cli.runner.worker (and .processes) only, not the planning/analysis stack.
 _EXPORTS = {
     "AdaptiveRounds": "adaptive", "RunnerError": "api", "run_experiment": "api",
     "COMMIT_SECONDS": "model", "HEARTBEAT_SECONDS": "model", "SAMPLE_BATCH": "model",
@@ -27,7 +27,7 @@ _EXPORTS = {
     "mark_stale": "planning", "materialize": "planning", "pid_alive": "planning",
     "plan_runs": "planning", "BatchProgress": "progress",
     "Task": "worker", "WorkerResult": "worker", "execute_task": "worker",
-    "worker_init": "worker",
+    "worker_init": "processes",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -16,7 +16,6 @@ Workers never touch the database.
 from __future__ import annotations
 
 import os
-import signal
 import threading
 import time
 import traceback
@@ -24,12 +23,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from helix_cli.runner.model import Solver
-from helix_cli.runner.processes import (PARENT_POLL_S, child_init, one_blas_thread,  # noqa: F401
-                                        watch_parent, worker_init)
+from helix_cli.runner.processes import one_blas_thread
 from helix_cli.scales import Scales
 from helix_cli.simulation import SimulationResult, SimulationSpec
 from helix_cli.store.repository import sample_row, snapshot_row
-
 
 
 class ChannelLost(Exception):
@@ -198,5 +195,3 @@ def execute_task(task: Task, channel) -> WorkerResult:
             beat.stop()
     out.wall_seconds = time.perf_counter() - t0
     return out
-
-
