@@ -103,3 +103,9 @@ def simulate(spec, sink, sleep: float | None = None):
             break
     return SimulationResult(n_steps=k * STEPS_PER_SAMPLE, t_end=t, h0=h0, stopped=stopped,
                             n_nodes=n_nodes, dt=every / STEPS_PER_SAMPLE)
+
+
+def loaded(name: str) -> bool:
+    """Whether module `name` is imported in this process (a pool worker's warm-up, tests)."""
+    import sys
+    return name in sys.modules

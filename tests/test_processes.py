@@ -1,15 +1,19 @@
 """The coordinator's child processes (helix_cli.runner.processes): a pool worker has every
 BLAS it will use pinned to one thread (numpy's and scipy's own OpenBLAS: threadpoolctl limits
-only what is loaded), and a PoolBackend starts its workers while its Manager starts."""
+only what is loaded), a PoolBackend starts its workers while its Manager starts, and a
+PoolConnection starts them already when it is made (before the run is planned)."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
 
 from threadpoolctl import threadpool_info
 
-from helix_cli.runner.backends import PoolBackend
+import psutil
+
+from helix_cli.runner.backends import PoolBackend, PoolConnection, connect, start_pool
 from helix_cli.runner.processes import one_blas_thread, worker_init
 
 
@@ -40,7 +44,62 @@ def test_a_pool_backend_starts_its_workers_at_once():
     backend = PoolBackend(lambda event: None, 2)
     try:
         assert len(backend.pids()) == 2, f"workers spawned at creation: {backend.pids()}"
-        done = [fut.result(timeout=120) for fut in backend._warm]
-        assert set(done) <= set(backend.pids()), (done, backend.pids())
+        pids = {backend.ex.submit(os.getpid).result(timeout=120) for _ in range(4)}
+        assert pids <= set(backend.pids()), (pids, backend.pids())
     finally:
         backend.close(abort=False)
+
+
+def test_start_pool_preloads_the_named_modules():
+    from helix_fake_solver import loaded
+    ex = start_pool(1, ("helix_cli.stability.spec",))
+    try:
+        got = {name: ex.submit(loaded, name).result(timeout=120)
+               for name in ("helix_cli.driver", "helix_cli.stability.spec", "matplotlib")}
+    finally:
+        ex.shutdown(wait=True)
+    assert got == {"helix_cli.driver": True, "helix_cli.stability.spec": True,
+                   "matplotlib": False}, f"modules loaded in the warmed-up worker: {got}"
+
+
+def _children() -> set[int]:
+    return {p.pid for p in psutil.Process().children(recursive=True)}
+
+
+def test_a_pool_connection_starts_the_workers_its_first_backend_uses():
+    before = _children()
+    conn = connect(2, None)
+    assert isinstance(conn, PoolConnection)
+    started = _children() - before
+    assert len(started) == 2, f"processes started by connect(2, None): {started}"
+    backend = conn.open(lambda event: None)
+    try:
+        assert set(backend.pids()) == started, (backend.pids(), started)
+    finally:
+        backend.close(abort=False)
+        conn.close()
+    assert not (_children() - before), f"left behind: {_children() - before}"
+
+
+def test_a_pool_connection_never_opened_ends_its_workers():
+    """e.g. nothing was left to run, or the planning failed: close() ends the started pool."""
+    before = _children()
+    conn = connect(2, None)
+    assert len(_children() - before) == 2
+    conn.close()
+    gone = psutil.wait_procs([psutil.Process(p) for p in _children() - before], timeout=10)[1]
+    assert not gone, f"workers alive after close(): {[p.pid for p in gone]}"
+
+
+def test_a_suspect_run_gets_a_pool_of_its_own():
+    """open(handle, 1) (a run retried alone) does not reuse the pre-started pool of two."""
+    before = _children()
+    conn = connect(2, None)
+    first = _children() - before
+    backend = conn.open(lambda event: None, 1)
+    try:
+        assert backend.capacity == 1 and len(backend.pids()) == 1
+        assert not set(backend.pids()) & first, (backend.pids(), first)
+    finally:
+        backend.close(abort=False)
+        conn.close()

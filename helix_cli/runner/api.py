@@ -24,8 +24,8 @@ from helix_cli.runner.adaptive import AdaptiveRounds
 from helix_cli.runner.backends import connect
 from helix_cli.runner.coordinator import Coordinator, execute
 from helix_cli.runner.model import (STOP_REQUESTED, PlannedRun, RunOptions, RunOutcome,
-                                    RunReport, Solver, Terminated, in_database_code,
-                                    stop_exception, stop_if_requested)
+                                    RunReport, Solver, Terminated, default_solver,
+                                    in_database_code, stop_exception, stop_if_requested)
 from helix_cli.runner.planning import git_commit, mark_stale, materialize, plan_runs
 from helix_cli.store.repository import Repository
 
@@ -89,7 +89,7 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
     helix_cli.runner.stability.point_omega_b)."""
     opts = opts or RunOptions()
     if solver is None:
-        from helix_cli.driver import simulate as solver
+        solver = default_solver
     plans = build_experiment(exp)
     existing = repo.get_experiment(exp.name)
     if opts.dry_run:
@@ -98,8 +98,9 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
             plans = build_experiment(exp, ad.seed(repo, existing.id))
         planned = plan_runs(repo, existing.id if existing else None, plans, opts)
         return RunReport(existing.id if existing else None, planned)
-    conn = connect(opts.workers, opts.dask_scheduler, opts.dask_timeout)  # before any row
     coord = Coordinator(repo, opts, None, log, progress, on_data, stability)
+    # before any row; a pool's workers spawn now and import while the run is planned
+    conn = connect(opts.workers, opts.dask_scheduler, opts.dask_timeout, preload(exp))
     report = RunReport(None, [])
     try:
         with _stop_on_signals():
@@ -132,6 +133,17 @@ def run_experiment(exp: ResolvedExperiment, repo: Repository, opts: RunOptions |
     if report.experiment_id is not None and not report.interrupted_by_user:
         refresh_groups_after_run(repo, exp.name, log, ran=bool(report.outcomes))
     return report
+
+
+STABILITY_MODULES = ("helix_cli.stability.spec",)
+
+
+def preload(exp: ResolvedExperiment) -> tuple[str, ...]:
+    """Modules a pool worker imports before its first task (processes.warm_up): the
+    stability analysis (~0.9 s of imports, its compiled kernels included) when a point of
+    `exp` is of kind 'stability'."""
+    kinds = {getattr(p.protocol, "kind", None) for p in exp.points}
+    return STABILITY_MODULES if "stability" in kinds else ()
 
 
 def _run(exp: ResolvedExperiment, repo: Repository, opts: RunOptions, log, on_plan,

@@ -124,16 +124,26 @@ def abort_process_pool(ex: cf.ProcessPoolExecutor) -> None:
             proc.kill()
 
 
+def start_pool(workers: int, preload: tuple[str, ...] = ()) -> cf.ProcessPoolExecutor:
+    """A spawn-context ProcessPoolExecutor of `workers` processes (worker_init), each given
+    processes.warm_up(preload) at once: they spawn and import while the caller goes on."""
+    ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                initializer=worker_init)
+    for _ in range(workers):
+        ex.submit(warm_up, tuple(preload))
+    return ex
+
+
 class PoolBackend(Backend):
-    def __init__(self, handle: Handle, workers: int):
+    def __init__(self, handle: Handle, workers: int,
+                 executor: cf.ProcessPoolExecutor | None = None):
+        """executor: a start_pool of `workers` processes started earlier (PoolConnection),
+        else one is started here; either way the workers import while the Manager starts."""
         ctx = mp.get_context("spawn")
         self._handle = handle
         self.capacity = workers
         self.nests = True        # its workers may start helper processes (OmegaPool)
-        self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                         initializer=worker_init)
-        # the workers spawn and import while the Manager starts (processes.warm_up)
-        self._warm = [self.ex.submit(warm_up) for _ in range(workers)]
+        self.ex = executor if executor is not None else start_pool(workers)
         self.manager = SyncManager(ctx=ctx)
         try:
             self.manager.start(child_init)
@@ -177,11 +187,12 @@ class PoolBackend(Backend):
         return [p.pid for p in (getattr(self.ex, "_processes", None) or {}).values()]
 
     def close(self, abort: bool) -> None:
+        """End the workers and the Manager. Without `abort` every task has finished and the
+        workers are idle: they are ended by SIGTERM all the same, as a spawned worker's
+        own exit (the interpreter's teardown with numba loaded) took 0.4-1.0 s of every
+        `helix run` (session 9); nothing of a run lives in an idle worker."""
         try:
-            if not abort:
-                self.ex.shutdown(wait=True)
-            else:
-                abort_process_pool(self.ex)
+            abort_process_pool(self.ex)
         finally:
             try:
                 self.manager.shutdown()
@@ -192,14 +203,27 @@ class PoolBackend(Backend):
 
 
 class PoolConnection:
-    def __init__(self, workers: int):
+    """Pool backends of `workers` processes. The first one's processes are started here
+    (start_pool with `preload`), when the connection is made before the run is planned:
+    they spawn and import while the coordinator plans (~1.3 s of a `helix run` before its
+    first task, session 9). A pool not opened by then is ended by close()."""
+
+    def __init__(self, workers: int, preload: tuple[str, ...] = ()):
         self.workers = workers
+        self._ready: cf.ProcessPoolExecutor | None = start_pool(workers, preload)
 
     def open(self, handle: Handle, workers: int | None = None) -> Backend:
-        return PoolBackend(handle, workers or self.workers)
+        n = workers or self.workers
+        ex, self._ready = self._ready, None
+        if ex is not None and n != self.workers:        # a pool of one for a suspect run
+            abort_process_pool(ex)
+            ex = None
+        return PoolBackend(handle, n, ex)
 
     def close(self) -> None:
-        pass
+        ex, self._ready = self._ready, None
+        if ex is not None:
+            abort_process_pool(ex)
 
 
 # -------------------------------------------------------------------------- dask
@@ -291,10 +315,12 @@ class DaskConnection:
         self.client.close()
 
 
-def connect(workers: int, dask_scheduler: str | None, dask_timeout: float = 30.0):
-    """The Connection for the options: Dask (connects now), a process pool, or serial."""
+def connect(workers: int, dask_scheduler: str | None, dask_timeout: float = 30.0,
+            preload: tuple[str, ...] = ()):
+    """The Connection for the options: Dask (connects now), a process pool (its workers
+    start now and import processes.warm_up's modules and `preload`), or serial."""
     if dask_scheduler:
         return DaskConnection(dask_scheduler, dask_timeout)
     if workers > 1:
-        return PoolConnection(workers)
+        return PoolConnection(workers, preload)
     return SerialConnection()

@@ -58,6 +58,15 @@ if TYPE_CHECKING:   # not imported at run time: a worker process needs none of t
 # pickled in its Task, so it must be a module-level function.
 Solver = Callable[[SimulationSpec, SimulationSink], SimulationResult]
 
+
+def default_solver(spec: SimulationSpec, sink: SimulationSink) -> SimulationResult:
+    """helix_cli.driver.simulate, imported where the run executes (this process when serial,
+    else the pool or Dask worker that unpickles the Task): the coordinator of a pool run then
+    never loads the physics and its compiled kernels (numba, llvmlite: ~0.8 s of its start-up
+    and ~0.4 s of its exit, session 9)."""
+    from helix_cli.driver import simulate
+    return simulate(spec, sink)
+
 SAMPLE_BATCH = 200          # commit samples every this many ...
 COMMIT_SECONDS = 2.0        # ... or this many seconds, whichever first
 HEARTBEAT_SECONDS = 30.0    # a running row's heartbeat_at is renewed this often

@@ -54,10 +54,15 @@ def worker_init() -> None:
     watch_parent()
 
 
-def warm_up() -> int:
+def warm_up(preload: tuple[str, ...] = ()) -> int:
     """A pool worker's first job, submitted when the pool is created: import what every task
-    needs (the task loop, the driver that builds rods and steppers) while the coordinator
-    still starts its Manager and claims the first runs. Returns the pid."""
+    needs (the task loop, the driver that builds rods and steppers) and the modules named in
+    `preload` while the coordinator still plans the run, starts its Manager and claims the
+    first runs. Returns the pid."""
+    import importlib
+
     import helix_cli.driver  # noqa: F401
     import helix_cli.runner.worker  # noqa: F401
+    for name in preload:
+        importlib.import_module(name)
     return os.getpid()

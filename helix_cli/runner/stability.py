@@ -130,7 +130,7 @@ def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> di
     omega_b, omega_b_err [rad/s] (half the final bracket), omega_bar_b, omega_bar_b_err,
     bracket [lo, hi] [rad/s], n_omega (omegas the search used), n_new (computed here),
     n_nodes."""
-    from helix_cli.store.repository import stability_row
+    from helix_cli.store.rows import stability_row
     analyse = job.analyse or point_omega_b
     n_nodes = getattr(job.point, "n_nodes", None)
     state = {"t": time.perf_counter(), "new": 0}

@@ -26,7 +26,7 @@ from helix_cli.runner.model import Solver
 from helix_cli.runner.processes import one_blas_thread
 from helix_cli.scales import Scales
 from helix_cli.simulation import SimulationResult, SimulationSpec
-from helix_cli.store.repository import sample_row, snapshot_row
+from helix_cli.store.rows import sample_row, snapshot_row
 
 
 class ChannelLost(Exception):
