@@ -1,21 +1,21 @@
 """Nothing a user has changes (issue 10, item 7): every experiment file resolves to the
 run_keys it had before the typed-run refactor (so existing databases still resume), and the
-quick-start and coupling-comparison runs give bitwise-identical samples.
+quick-start and coupling-comparison runs give bitwise-identical samples on the same kind of
+BLAS kernels.
 
 tests/data/run_keys.json and tests/data/golden_samples.json were written by the code at commit
-f00332d (the last version with dict-valued resolved parameters), with the script in the
-docstring of `golden_digest` run there.
+f00332d (the last version with dict-valued resolved parameters); the digests by
+tests/data/golden_digests.py run there, once per kind of machine (OpenBLAS SkylakeX: an Intel
+Xeon, sessions 1-8; Haswell: an AMD EPYC, session 9).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import glob
-import hashlib
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from helix_cli.config.resolve import resolve_file
@@ -39,28 +39,37 @@ def test_every_experiment_file_keeps_its_run_keys(monkeypatch):
                                  f"now; first differing: {next((a[:12], b[:12]) for a, b in zip(keys, have[f]) if a != b) if len(keys) == len(have[f]) else 'count'})")
 
 
-# the Sample fields when the digests were taken (later fields, e.g. the contact observables
-# of issue 13, are not part of them)
-GOLDEN_FIELDS = ("step", "t", "omega", "h", "h_bar", "f_p", "torque", "stretch_strain",
-                 "bend_strain", "twist_strain", "inversion_error", "f_r")
+def _golden_module():
+    """tests/data/golden_digests.py (the script that writes the digests; not a package)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("golden_digests", DATA / "golden_digests.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
-def golden_digest(samples) -> str:
-    """SHA-256 of the float64 array of the GOLDEN_FIELDS of each Sample, one row per sample.
-
-    At f00332d: for each plan of experiments/quickstart.yaml, `simulate(plan.spec, sink)`; for
-    each plan of experiments/coupling-comparison.yaml, the spec with duration 4.0 s (implicit)
-    or 0.4 s (explicit)."""
-    cols = GOLDEN_FIELDS
-    arr = np.array([[float(getattr(s, c)) for c in cols] for s in samples])
-    return hashlib.sha256(arr.tobytes()).hexdigest()
-
-
-GOLDEN = json.loads((DATA / "golden_samples.json").read_text())
+GOLDEN_SCRIPT = _golden_module()
+GOLDEN_FIELDS = GOLDEN_SCRIPT.FIELDS     # the Sample fields when the digests were taken
+golden_digest = GOLDEN_SCRIPT.digest      # SHA-256 of those fields, one row per sample
+# {BLAS signature: {case: digest}}: the bits of a run depend on the BLAS kernels (OpenBLAS's
+# SkylakeX and Haswell cores round differently), so each kind of machine has its digests,
+# each written by the code of f00332d on such a machine (tests/data/golden_digests.py)
+GOLDEN_BY_BLAS = json.loads((DATA / "golden_samples.json").read_text())
+BLAS = GOLDEN_SCRIPT.blas_signature()
+GOLDEN = GOLDEN_BY_BLAS.get(BLAS)
+CASES = sorted(next(iter(GOLDEN_BY_BLAS.values())))
 
 
-@pytest.mark.parametrize("case", sorted(GOLDEN))
+def test_every_blas_kind_has_digests_of_the_same_cases():
+    for blas, cases in GOLDEN_BY_BLAS.items():
+        assert sorted(cases) == CASES, f"{blas}: cases {sorted(cases)} vs {CASES}"
+
+
+@pytest.mark.parametrize("case", CASES)
 def test_samples_are_bitwise_those_of_the_previous_version(case, monkeypatch):
+    if GOLDEN is None:
+        pytest.skip(f"no golden digests for this machine's BLAS kernels ({BLAS}; stored: "
+                    f"{sorted(GOLDEN_BY_BLAS)}): tests/data/golden_digests.py writes them")
     monkeypatch.chdir(ROOT)
     which, key = case.split(":")[:2]
     path = {"quickstart": "experiments/quickstart.yaml",
@@ -72,9 +81,9 @@ def test_samples_are_bitwise_those_of_the_previous_version(case, monkeypatch):
     sink = MemorySink()
     simulate(spec, sink)
     got = golden_digest(sink.samples)
-    assert got == GOLDEN[case], (f"{case}: samples differ from the previous version "
-                                 f"(digest {got[:16]} vs {GOLDEN[case][:16]}); last h_bar "
-                                 f"{sink.samples[-1].h_bar!r}")
+    assert got == GOLDEN[case], (f"{case}: samples differ from the previous version on "
+                                 f"{BLAS} (digest {got[:16]} vs {GOLDEN[case][:16]}); last "
+                                 f"h_bar {sink.samples[-1].h_bar!r}")
 
 
 def test_the_lsbt_image_floor_enters_the_run_key_only_with_a_wall():
