@@ -8,14 +8,15 @@
         D_bar = 0.273: `helix run experiments/validation/omega-b-one.yaml --workers 2` (the
         adaptive tau-fit) and `helix run experiments/validation/stability-one.yaml --workers 2`
         (the same point by stability: a point alone evaluates two omegas per search step),
-        fresh databases, elapsed time of each command and the ratio
+        fresh databases, elapsed time of each command and the ratio; `--tau --repeat K`
+        runs the pair K times in turn and prints each ratio and their median
     python benchmarks/stability_speed.py --fig7             # `helix run
         experiments/stability-fig7.yaml --workers 2` (10 points), elapsed time, omega_bar_b
         and the omegas of each point
 
 Every helix computation runs in a subprocess with one BLAS thread (OPENBLAS_NUM_THREADS=1);
-the machine's load average before and after each command is printed with it, as the timings
-are only comparable on an otherwise idle machine. docs/performance.md quotes the output.
+the machine's load average before and after each command and its CPU model are printed with
+it, as the timings are only comparable on an otherwise idle machine of the same kind. docs/performance.md quotes the output.
 """
 
 from __future__ import annotations
@@ -113,19 +114,31 @@ def _failed(db: Path) -> list[tuple]:
                          "AND status = 'failed'").fetchall()
 
 
-def tau() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        t_tau = helix_run("experiments/validation/omega-b-one.yaml", Path(tmp) / "t.sqlite", 2)
-        g_tau = _groups(Path(tmp) / "t.sqlite")
-        print(f"    tau-fit: {_runs(Path(tmp) / 't.sqlite')}")
-        t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite", 2)
-        g_st = _groups(Path(tmp) / "s.sqlite")
-        n_st = _omegas(Path(tmp) / "s.sqlite")
-        print(f"    stability: {_runs(Path(tmp) / 's.sqlite')}")
-    print(f"tau-fit (adaptive, --workers 2): {t_tau:.1f} s, groups {g_tau}")
-    print(f"stability (one point, --workers 2: two omegas per search step): {t_st:.1f} s, "
-          f"groups {g_st}, omegas {n_st}")
-    print(f"stability / tau-fit wall time: {t_st / t_tau:.2f} (issue 12 asks <= 1/3)")
+def tau(repeat: int = 1) -> None:
+    """The tau-fit and the stability run of the same point, `repeat` times in turn (tau,
+    stability, tau, ...): each pair's ratio, and the median of the ratios (this machine's
+    speed drifts within minutes, so a pair run back to back is what compares)."""
+    ratios = []
+    for i in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t_tau = helix_run("experiments/validation/omega-b-one.yaml", Path(tmp) / "t.sqlite",
+                              2)
+            g_tau = _groups(Path(tmp) / "t.sqlite")
+            print(f"    tau-fit: {_runs(Path(tmp) / 't.sqlite')}")
+            t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite",
+                             2)
+            g_st = _groups(Path(tmp) / "s.sqlite")
+            n_st = _omegas(Path(tmp) / "s.sqlite")
+            print(f"    stability: {_runs(Path(tmp) / 's.sqlite')}")
+        print(f"[{i + 1}/{repeat}] tau-fit (adaptive, --workers 2): {t_tau:.1f} s, groups {g_tau}")
+        print(f"[{i + 1}/{repeat}] stability (one point, --workers 2: two omegas per search "
+              f"step): {t_st:.1f} s, groups {g_st}, omegas {n_st}")
+        ratios.append(t_st / t_tau)
+        print(f"[{i + 1}/{repeat}] stability / tau-fit wall time: {ratios[-1]:.2f} "
+              "(issue 12 asks <= 1/3)", flush=True)
+    if repeat > 1:
+        print(f"ratios {', '.join(f'{r:.2f}' for r in ratios)}; median "
+              f"{sorted(ratios)[len(ratios) // 2]:.2f}, largest {max(ratios):.2f}")
 
 
 def fig7() -> None:
@@ -146,12 +159,20 @@ def fig7() -> None:
         print(f"  failed: D_bar {d}: {msg[:300]}")
 
 
+def cpu() -> str:
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
+    print(f"machine: {os.cpu_count()} cores, {cpu()}, load {load()}")
     if args[:1] == ["--baseline"]:
         baseline(args[1] if len(args) > 1 else BASELINE)
-    elif args == ["--tau"]:
-        tau()
+    elif args[:1] == ["--tau"]:
+        tau(int(args[args.index("--repeat") + 1]) if "--repeat" in args else 1)
     elif args == ["--fig7"]:
         fig7()
     else:

@@ -66,15 +66,17 @@ def _children() -> set[int]:
     return {p.pid for p in psutil.Process().children(recursive=True)}
 
 
-def test_a_pool_connection_starts_the_workers_its_first_backend_uses():
+def test_a_pool_connection_starts_the_processes_its_first_backend_uses():
     before = _children()
     conn = connect(2, None)
     assert isinstance(conn, PoolConnection)
     started = _children() - before
-    assert len(started) == 2, f"processes started by connect(2, None): {started}"
+    assert len(started) == 3, f"processes started by connect(2, None) (2 workers and the " \
+        f"Manager): {started}"
     backend = conn.open(lambda event: None)
     try:
-        assert set(backend.pids()) == started, (backend.pids(), started)
+        mine = set(backend.pids()) | {backend.manager._process.pid}
+        assert mine == started, (backend.pids(), backend.manager._process.pid, started)
     finally:
         backend.close(abort=False)
         conn.close()
@@ -85,7 +87,7 @@ def test_a_pool_connection_never_opened_ends_its_workers():
     """e.g. nothing was left to run, or the planning failed: close() ends the started pool."""
     before = _children()
     conn = connect(2, None)
-    assert len(_children() - before) == 2
+    assert len(_children() - before) == 3
     conn.close()
     gone = psutil.wait_procs([psutil.Process(p) for p in _children() - before], timeout=10)[1]
     assert not gone, f"workers alive after close(): {[p.pid for p in gone]}"

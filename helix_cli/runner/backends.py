@@ -134,22 +134,40 @@ def start_pool(workers: int, preload: tuple[str, ...] = ()) -> cf.ProcessPoolExe
     return ex
 
 
+def start_manager() -> SyncManager:
+    """The pool's Manager process (spawned, processes.child_init), started now."""
+    manager = SyncManager(ctx=mp.get_context("spawn"))
+    manager.start(child_init)
+    return manager
+
+
+def stop_manager(manager: SyncManager) -> None:
+    try:
+        manager.shutdown()
+    except Exception:  # noqa: BLE001 - a dead Manager has nothing to shut down
+        proc = getattr(manager, "_process", None)
+        if proc is not None and proc.is_alive():
+            proc.kill()
+
+
 class PoolBackend(Backend):
     def __init__(self, handle: Handle, workers: int,
-                 executor: cf.ProcessPoolExecutor | None = None):
-        """executor: a start_pool of `workers` processes started earlier (PoolConnection),
-        else one is started here; either way the workers import while the Manager starts."""
-        ctx = mp.get_context("spawn")
+                 executor: cf.ProcessPoolExecutor | None = None,
+                 manager: SyncManager | None = None):
+        """executor, manager: a start_pool of `workers` processes and a start_manager
+        started earlier (PoolConnection), else started here (the workers import while the
+        Manager starts)."""
         self._handle = handle
         self.capacity = workers
         self.nests = True        # its workers may start helper processes (OmegaPool)
         self.ex = executor if executor is not None else start_pool(workers)
-        self.manager = SyncManager(ctx=ctx)
         try:
-            self.manager.start(child_init)
+            self.manager = manager if manager is not None else start_manager()
             self.chan = self.manager.Queue()
         except BaseException:
             abort_process_pool(self.ex)
+            if manager is not None:
+                stop_manager(manager)
             raise
         self._lost: str | None = None
 
@@ -194,36 +212,40 @@ class PoolBackend(Backend):
         try:
             abort_process_pool(self.ex)
         finally:
-            try:
-                self.manager.shutdown()
-            except Exception:  # noqa: BLE001 - a dead Manager has nothing to shut down
-                proc = getattr(self.manager, "_process", None)
-                if proc is not None and proc.is_alive():
-                    proc.kill()
+            stop_manager(self.manager)
 
 
 class PoolConnection:
-    """Pool backends of `workers` processes. The first one's processes are started here
-    (start_pool with `preload`), when the connection is made before the run is planned:
-    they spawn and import while the coordinator plans (~1.3 s of a `helix run` before its
-    first task, session 9). A pool not opened by then is ended by close()."""
+    """Pool backends of `workers` processes. The first one's workers and Manager are
+    started here (start_pool with `preload`, start_manager), when the connection is made
+    before the run is planned: they spawn and import while the coordinator plans (~1.3 s of
+    a `helix run` before its first task, session 9). What was not opened by then is ended
+    by close()."""
 
     def __init__(self, workers: int, preload: tuple[str, ...] = ()):
         self.workers = workers
         self._ready: cf.ProcessPoolExecutor | None = start_pool(workers, preload)
+        self._manager: SyncManager | None = None
+        try:
+            self._manager = start_manager()
+        except BaseException:
+            self.close()
+            raise
 
     def open(self, handle: Handle, workers: int | None = None) -> Backend:
         n = workers or self.workers
-        ex, self._ready = self._ready, None
+        (ex, self._ready), (manager, self._manager) = (self._ready, None), (self._manager, None)
         if ex is not None and n != self.workers:        # a pool of one for a suspect run
             abort_process_pool(ex)
             ex = None
-        return PoolBackend(handle, n, ex)
+        return PoolBackend(handle, n, ex, manager)
 
     def close(self) -> None:
-        ex, self._ready = self._ready, None
+        (ex, self._ready), (manager, self._manager) = (self._ready, None), (self._manager, None)
         if ex is not None:
             abort_process_pool(ex)
+        if manager is not None:
+            stop_manager(manager)
 
 
 # -------------------------------------------------------------------------- dask
