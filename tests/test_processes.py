@@ -105,3 +105,22 @@ def test_a_suspect_run_gets_a_pool_of_its_own():
     finally:
         backend.close(abort=False)
         conn.close()
+
+
+def test_the_coordinator_of_a_pool_run_never_imports_the_physics(write_exp, tmp_path):
+    """runner.model.default_solver: the physics (driver, numba) is imported by the workers
+    only, not by the coordinator (its start-up and exit are then ~1 s shorter)."""
+    import subprocess
+    import sys
+
+    from conftest import BASE_YAML
+    path = write_exp(BASE_YAML.replace("duration_bar: 0.3", "duration_bar: 0.005"))
+    code = ("import sys\nfrom helix_cli.cli import app\n"
+            "try:\n    app(sys.argv[1:], prog_name='helix', standalone_mode=False)\n"
+            "finally:\n    print('LOADED', sorted(m for m in ('helix_cli.driver', 'numba', "
+            "'helix_cli.physics.fluid.lsbt') if m in sys.modules))\n")
+    r = subprocess.run([sys.executable, "-c", code, "run", str(path), "--db",
+                        str(tmp_path / "c.sqlite"), "--workers", "2"], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0 and "1 completed" in r.stdout, (r.stdout, r.stderr)
+    assert "LOADED []" in r.stdout, f"the coordinator imported the physics: {r.stdout}"
