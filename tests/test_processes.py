@@ -66,11 +66,21 @@ def _children() -> set[int]:
     return {p.pid for p in psutil.Process().children(recursive=True)}
 
 
+def _wait_children(before: set[int], n: int, timeout: float = 30.0) -> set[int]:
+    """The children started since `before`, once there are n (the Manager starts in a
+    thread of the connection) or after `timeout` s."""
+    import time
+    end = time.monotonic() + timeout
+    while len(_children() - before) < n and time.monotonic() < end:
+        time.sleep(0.05)
+    return _children() - before
+
+
 def test_a_pool_connection_starts_the_processes_its_first_backend_uses():
     before = _children()
     conn = connect(2, None)
     assert isinstance(conn, PoolConnection)
-    started = _children() - before
+    started = _wait_children(before, 3)
     assert len(started) == 3, f"processes started by connect(2, None) (2 workers and the " \
         f"Manager): {started}"
     backend = conn.open(lambda event: None)
@@ -87,7 +97,7 @@ def test_a_pool_connection_never_opened_ends_its_workers():
     """e.g. nothing was left to run, or the planning failed: close() ends the started pool."""
     before = _children()
     conn = connect(2, None)
-    assert len(_children() - before) == 3
+    assert len(_wait_children(before, 3)) == 3
     conn.close()
     gone = psutil.wait_procs([psutil.Process(p) for p in _children() - before], timeout=10)[1]
     assert not gone, f"workers alive after close(): {[p.pid for p in gone]}"

@@ -225,25 +225,36 @@ class PoolConnection:
     def __init__(self, workers: int, preload: tuple[str, ...] = ()):
         self.workers = workers
         self._ready: cf.ProcessPoolExecutor | None = start_pool(workers, preload)
-        self._manager: SyncManager | None = None
+        # the Manager starts in a thread (its spawn takes ~0.3 s): the planning goes on
+        starter = cf.ThreadPoolExecutor(1, thread_name_prefix="helix-manager")
+        self._manager = starter.submit(start_manager)
+        starter.shutdown(wait=False)
+
+    def _take_manager(self) -> SyncManager | None:
+        """The Manager started with the connection (waiting for it), or None when it failed
+        to start or was taken already."""
+        fut, self._manager = self._manager, None
+        if fut is None:
+            return None
         try:
-            self._manager = start_manager()
-        except BaseException:
-            self.close()
-            raise
+            return fut.result()
+        except Exception:  # noqa: BLE001 - PoolBackend starts one itself (and then reports)
+            return None
 
     def open(self, handle: Handle, workers: int | None = None) -> Backend:
         n = workers or self.workers
-        (ex, self._ready), (manager, self._manager) = (self._ready, None), (self._manager, None)
+        ex, self._ready = self._ready, None
+        manager = self._take_manager()
         if ex is not None and n != self.workers:        # a pool of one for a suspect run
             abort_process_pool(ex)
             ex = None
         return PoolBackend(handle, n, ex, manager)
 
     def close(self) -> None:
-        (ex, self._ready), (manager, self._manager) = (self._ready, None), (self._manager, None)
+        ex, self._ready = self._ready, None
         if ex is not None:
             abort_process_pool(ex)
+        manager = self._take_manager()
         if manager is not None:
             stop_manager(manager)
 
