@@ -10,6 +10,8 @@
         (the same point by stability: a point alone evaluates two omegas per search step),
         fresh databases, elapsed time of each command and the ratio; `--tau --repeat K`
         runs the pair K times in turn and prints each ratio and their median
+    python benchmarks/stability_speed.py --contention       # a period map and a tangent
+        product alone, then in two processes at once (how the two cores share the work)
     python benchmarks/stability_speed.py --fig7             # `helix run
         experiments/stability-fig7.yaml --workers 2` (10 points), elapsed time, omega_bar_b
         and the omegas of each point
@@ -125,11 +127,14 @@ def tau(repeat: int = 1) -> None:
                               2)
             g_tau = _groups(Path(tmp) / "t.sqlite")
             print(f"    tau-fit: {_runs(Path(tmp) / 't.sqlite')}")
+            launched = time.time()
             t_st = helix_run("experiments/validation/stability-one.yaml", Path(tmp) / "s.sqlite",
                              2)
+            ended = time.time()
             g_st = _groups(Path(tmp) / "s.sqlite")
             n_st = _omegas(Path(tmp) / "s.sqlite")
             print(f"    stability: {_runs(Path(tmp) / 's.sqlite')}")
+            print(f"    stability timeline: {_timeline(Path(tmp) / 's.sqlite', launched, ended)}")
         print(f"[{i + 1}/{repeat}] tau-fit (adaptive, --workers 2): {t_tau:.1f} s, groups {g_tau}")
         print(f"[{i + 1}/{repeat}] stability (one point, --workers 2: two omegas per search "
               f"step): {t_st:.1f} s, groups {g_st}, omegas {n_st}")
@@ -139,6 +144,49 @@ def tau(repeat: int = 1) -> None:
     if repeat > 1:
         print(f"ratios {', '.join(f'{r:.2f}' for r in ratios)}; median "
               f"{sorted(ratios)[len(ratios) // 2]:.2f}, largest {max(ratios):.2f}")
+
+
+def _bench_line(out: str) -> tuple[float, float]:
+    """(period map [s], tangent product [s]) from `numbers fast-bench` output."""
+    import re
+    m = re.search(r"period map \(one forward-difference product\) ([\d.]+) s", out)
+    p = re.search(r"tangent product, linear drag ([\d.]+) s", out)
+    return float(m.group(1)), float(p.group(1))
+
+
+def contention() -> None:
+    """`python -m helix_cli.stability.numbers fast-bench 100 364` (a period map and a tangent
+    product of fig7's no-wall point) alone, then two copies at once: how much slower each of
+    two processes computes on this machine's two cores than one alone (a stability point
+    alone evaluates two omegas at once; the tau-fit runs two runs at once)."""
+    cmd = [sys.executable, "-m", "helix_cli.stability.numbers", "fast-bench", "100", "364"]
+    alone = _bench_line(subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True,
+                                       text=True, check=True).stdout)
+    procs = [subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    both = [_bench_line(p.communicate()[0]) for p in procs]
+    print(f"alone: map {alone[0]:.3f} s, product {alone[1]:.3f} s")
+    for i, (m, p) in enumerate(both):
+        print(f"two at once, #{i + 1}: map {m:.3f} s ({m / alone[0]:.2f}x), product {p:.3f} s "
+              f"({p / alone[1]:.2f}x)")
+
+
+def _timeline(db: Path, launched: float, ended: float) -> str:
+    """When a stability run's phases happened, in s after the command was launched: the
+    run row's start (its worker's start event), each stability_results row, the row's
+    finish, the command's exit."""
+    from datetime import datetime, timezone
+
+    def at(stamp: str) -> float:
+        return datetime.fromisoformat(stamp).replace(tzinfo=timezone.utc).timestamp() - launched
+    with sqlite3.connect(db) as c:
+        started, finished = c.execute("SELECT started_at, finished_at FROM runs WHERE NOT "
+                                      "archived").fetchone()
+        rows = c.execute("SELECT omega_bar, created_at FROM stability_results "
+                         "ORDER BY id").fetchall()
+    omegas = " ".join(f"{w:.1f}@{at(t):.1f}" for w, t in rows)
+    return (f"run started at {at(started):.1f} s; omega_bar@s: {omegas}; run finished at "
+            f"{at(finished):.1f} s; command exited at {ended - launched:.1f} s")
 
 
 def fig7() -> None:
@@ -175,6 +223,8 @@ if __name__ == "__main__":
         tau(int(args[args.index("--repeat") + 1]) if "--repeat" in args else 1)
     elif args == ["--fig7"]:
         fig7()
+    elif args == ["--contention"]:
+        contention()
     else:
         print(__doc__)
         sys.exit(2)
