@@ -10,8 +10,8 @@
         (the same point by stability: a point alone evaluates two omegas per search step),
         fresh databases, elapsed time of each command and the ratio; `--tau --repeat K`
         runs the pair K times in turn and prints each ratio and their median
-    python benchmarks/stability_speed.py --contention       # a period map and a tangent
-        product alone, then in two processes at once (how the two cores share the work)
+    python benchmarks/stability_speed.py --contention       # one omega's analysis alone,
+        then in two processes at once (how the two cores share the work)
     python benchmarks/stability_speed.py --fig7             # `helix run
         experiments/stability-fig7.yaml --workers 2` (10 points), elapsed time, omega_bar_b
         and the omegas of each point
@@ -146,29 +146,28 @@ def tau(repeat: int = 1) -> None:
               f"{sorted(ratios)[len(ratios) // 2]:.2f}, largest {max(ratios):.2f}")
 
 
-def _bench_line(out: str) -> tuple[float, float]:
-    """(period map [s], tangent product [s]) from `numbers fast-bench` output."""
+def _analysis_seconds(out: str) -> float:
+    """The analysis time [s] from `numbers fast-point` output."""
     import re
-    m = re.search(r"period map \(one forward-difference product\) ([\d.]+) s", out)
-    p = re.search(r"tangent product, linear drag ([\d.]+) s", out)
-    return float(m.group(1)), float(p.group(1))
+    return float(re.search(r"analysis ([\d.]+) s", out).group(1))
 
 
 def contention() -> None:
-    """`python -m helix_cli.stability.numbers fast-bench 100 364` (a period map and a tangent
-    product of fig7's no-wall point) alone, then two copies at once: how much slower each of
-    two processes computes on this machine's two cores than one alone (a stability point
-    alone evaluates two omegas at once; the tau-fit runs two runs at once)."""
-    cmd = [sys.executable, "-m", "helix_cli.stability.numbers", "fast-bench", "100", "364"]
-    alone = _bench_line(subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True,
-                                       text=True, check=True).stdout)
-    procs = [subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True)
-             for _ in range(2)]
-    both = [_bench_line(p.communicate()[0]) for p in procs]
-    print(f"alone: map {alone[0]:.3f} s, product {alone[1]:.3f} s")
-    for i, (m, p) in enumerate(both):
-        print(f"two at once, #{i + 1}: map {m:.3f} s ({m / alone[0]:.2f}x), product {p:.3f} s "
-              f"({p / alone[1]:.2f}x)")
+    """`python -m helix_cli.stability.numbers fast-point 100 333.33 0.273` (one omega of
+    the representative rod from rest: transient, shooting, multipliers; ~4 s of compute
+    after ~1 s of imports) alone, then two copies at once, three times in turn: how much
+    slower each of two processes computes on this machine's two cores than one alone (a
+    stability point alone evaluates two omegas at once; the tau-fit runs two runs at once)."""
+    cmd = [sys.executable, "-m", "helix_cli.stability.numbers", "fast-point", "100", "333.33",
+           "0.273"]
+    for i in range(3):
+        alone = _analysis_seconds(subprocess.run(cmd, cwd=ROOT, env=ENV, capture_output=True,
+                                                 text=True, check=True).stdout)
+        procs = [subprocess.Popen(cmd, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, text=True)
+                 for _ in range(2)]
+        both = [_analysis_seconds(p.communicate()[0]) for p in procs]
+        print(f"[{i + 1}/3] one omega alone: {alone:.1f} s; two at once: "
+              + ", ".join(f"{t:.1f} s ({t / alone:.2f}x)" for t in both), flush=True)
 
 
 def _timeline(db: Path, launched: float, ended: float) -> str:
