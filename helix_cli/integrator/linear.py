@@ -38,6 +38,19 @@ from helix_cli.physics.rod import kernels
 WOODBURY_RTOL = 1e-9      # backward error of a Woodbury solve, |b - J x| / (|b| + |K||x|), inf-norms
 
 
+def dense_lu_solve(lu_piv: tuple, b: np.ndarray) -> np.ndarray:
+    """scipy.linalg.lu_solve(lu_piv, b, check_finite=False), calling LAPACK's dgetrs
+    directly for real b: the same routine and the same bits, without ~8 us of scipy's
+    argument handling per call (tens of thousands of calls per stability omega)."""
+    lu, piv = lu_piv
+    if b.dtype != np.float64 or lu.dtype != np.float64:
+        return la.lu_solve(lu_piv, b, check_finite=False)
+    x, info = la.lapack.dgetrs(lu, piv, b)
+    if info != 0:
+        raise ValueError(f"dgetrs: illegal value in argument {-info}")
+    return x
+
+
 class FreeDofSystem:
     """Newton systems restricted to the free DOFs of a rod with given constrained DOFs."""
 
@@ -246,7 +259,7 @@ class FreeDofSystem:
                     core_solve["f"] = lambda r: la.lapack.dpotrs(cf, r, lower=0)[0]
                 else:
                     lu = la.lu_factor(core, check_finite=False)
-                    core_solve["f"] = lambda r: la.lu_solve(lu, r, check_finite=False)
+                    core_solve["f"] = lambda r: dense_lu_solve(lu, r)
             return core_solve["f"](v)
 
         def apply_j(x):
@@ -257,7 +270,7 @@ class FreeDofSystem:
 
         def apply_inv(b):
             y = k_solve(b)
-            z = la.lu_solve(cap_lu, right @ y[pidx], check_finite=False)
+            z = dense_lu_solve(cap_lu, right @ y[pidx])
             y -= w @ z
             return y
 
@@ -401,7 +414,7 @@ class FreeDofSystem:
             lu = la.lu_factor(schur_matrix("C"), overwrite_a=True, check_finite=False)
 
             def s_solve(r):
-                return la.lu_solve(lu, r, check_finite=False)
+                return dense_lu_solve(lu, r)
 
         def apply_inv(b, off):
             """(dq, g): K dq + P^T g = b, (-M/scale) g = P dq + off."""
@@ -469,7 +482,7 @@ class FreeDofSystem:
             def dense_solve(rhs):
                 b = np.empty(self.nf)
                 b[order] = rhs
-                return la.lu_solve(lu, b, check_finite=False)[order]
+                return dense_lu_solve(lu, b)[order]
             return dense_solve
         J = sp.coo_matrix((hv, (self._rf, self._cf)), shape=(self.nf, self.nf)).tocsr()
         J = J + sp.diags(diag[self.free])
