@@ -224,11 +224,17 @@ class PoolConnection:
 
     def __init__(self, workers: int, preload: tuple[str, ...] = ()):
         self.workers = workers
-        self._ready: cf.ProcessPoolExecutor | None = start_pool(workers, preload)
-        # the Manager starts in a thread (its spawn takes ~0.3 s): the planning goes on
-        starter = cf.ThreadPoolExecutor(1, thread_name_prefix="helix-manager")
-        self._manager = starter.submit(start_manager)
-        starter.shutdown(wait=False)
+        self._ready: cf.ProcessPoolExecutor | None = None
+        self._manager: cf.Future | None = None
+        try:
+            self._ready = start_pool(workers, preload)
+            # the Manager starts in a thread (its spawn takes ~0.3 s): the planning goes on
+            starter = cf.ThreadPoolExecutor(1, thread_name_prefix="helix-manager")
+            self._manager = starter.submit(start_manager)
+            starter.shutdown(wait=False)
+        except BaseException:          # e.g. Ctrl-C while the processes spawn: none stays
+            self.close()
+            raise
 
     def _take_manager(self) -> SyncManager | None:
         """The Manager started with the connection (waiting for it), or None when it failed
