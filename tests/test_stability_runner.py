@@ -366,3 +366,34 @@ def test_group_row_flags_an_unconverged_orbit():
     assert row["omega_b_sigma"] == pytest.approx(0.01 / 1.96), row["omega_b_sigma"]
     assert any("not converged at omega_bar = 450" in f for f in row["flags"]), row["flags"]
     assert not any("omega_bar = 300" in f for f in row["flags"]), row["flags"]
+
+
+def test_each_stored_omega_gets_the_time_of_its_own_analysis():
+    """wall_seconds of a stability_results row: the point's own `seconds` (timed where it was
+    computed: the second omega of a batch, from a helper, is not ~0), else the time since
+    the previous row."""
+    import dataclasses
+
+    from helix_cli.runner.stability import StabilityJob, run_stability
+
+    @dataclasses.dataclass
+    class Timed(fake.FakePoint):
+        seconds: float = float("nan")
+
+    def analyse(point, on_point=None, known=None, **kwargs):
+        pts = []
+        for w, took in ((1.0, 2.5), (1.2, 3.5), (1.1, float("nan"))):
+            p = fake._evaluate(point, w)
+            pts.append(Timed(**{f.name: getattr(p, f.name) for f in dataclasses.fields(p)},
+                             seconds=took))
+            on_point(pts[-1])
+        search = fake.FakeSearch(1.1, 1.0, 1.2, pts)
+        return fake.FakeResult(1.1, 0.1, 1.0, 0.1, search)
+
+    from helix_cli.config.resolve import resolve_text
+    point = resolve_text(STAB_YAML).points[0]
+    rows = []
+    run_stability(StabilityJob(point, analyse=analyse), point.scales, rows.append)
+    got = [r["wall_seconds"] for r in rows]
+    assert got[:2] == [2.5, 3.5], f"wall_seconds of points with their own time: {got}"
+    assert 0.0 <= got[2] < 1.0, f"a point without its own time: since the last row, {got[2]}"

@@ -18,6 +18,7 @@ the default: helix_cli.stability.spec.point_omega_b.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -125,8 +126,11 @@ def granted_width(job: StabilityJob, most: int):
 
 
 def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> dict:
-    """Run the job's analysis; emit(row) (a stability_results row, store/repository.py
-    stability_row) after each newly evaluated omega, with its wall time. Returns the result:
+    """Run the job's analysis; emit(row) (a stability_results row, store/rows.py
+    stability_row) after each newly evaluated omega, with its wall time: the point's own
+    `seconds` (floquet.analyse's, measured in the process that computed it, so the second
+    omega of a batch computed by a helper gets its own time), else the time since the
+    previous row. Returns the result:
     omega_b, omega_b_err [rad/s] (half the final bracket), omega_bar_b, omega_bar_b_err,
     bracket [lo, hi] [rad/s], n_omega (omegas the search used), n_new (computed here),
     n_nodes."""
@@ -137,7 +141,9 @@ def run_stability(job: StabilityJob, scales, emit: Callable[[dict], None]) -> di
 
     def on_point(pt) -> None:
         now = time.perf_counter()
-        row = stability_row(pt, scales, wall_seconds=now - state["t"], n_nodes=n_nodes)
+        own = getattr(pt, "seconds", None)          # timed where it ran (worker or helper)
+        took = float(own) if own is not None and math.isfinite(own) else now - state["t"]
+        row = stability_row(pt, scales, wall_seconds=took, n_nodes=n_nodes)
         state["t"], state["new"] = now, state["new"] + 1
         emit(row)
 
