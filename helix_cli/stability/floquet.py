@@ -6,10 +6,10 @@ Linearized period map: products J d by forward finite differences of P on the or
     J d ~ (P(z* + eps s d_hat) - P(z*)) / (eps s) * |d|,   d_hat = d / |d|_2,  s = sqrt(n),
 i.e. the perturbation has RMS size eps per component in the scaled units of the state
 (fractions of the rod length l, radians, and their rates times T; periodmap.py). Step-size rule:
-eps = sqrt(eta) with eta the relative accuracy of one evaluation of P (the Newton tolerance of
-the steps, ~1e-12 with newton_tol = 1e-10), which balances the O(eps) truncation against the
-O(eta / eps) noise: eps = 1e-6 by default. `central=True` uses central differences (O(eps^2)
-truncation, two evaluations per product). tests/test_stability_twirl.py checks that eps = 1e-5
+eps = sqrt(eta) with eta the relative accuracy of one evaluation of P (the round-off of the
+steps' Newton residual, ~3e-12 at N = 100: spec.PERIOD_MAP_NEWTON_TOL), which balances the
+O(eps) truncation against the O(eta / eps) noise: eps = 1e-6 by default. `central=True` uses
+central differences (O(eps^2) truncation, two evaluations per product). tests/test_stability_twirl.py checks that eps = 1e-5
 and 1e-7 give the same leading multiplier.
 
 With a tangent.TangentPeriodMap (spec_period_map's default) the products are instead the map's

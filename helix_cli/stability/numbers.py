@@ -30,6 +30,9 @@ DBAR = fig7's wall.distance_ratio or 'none'; one BLAS thread):
                                                          # (search.py), wall time per sigma and in
                                                          # all, min wall gap of each orbit; dtF:
                                                          # F times the steps per period (dt2)
+    python -m helix_cli.stability.numbers newton-floor WBAR DBAR N...  # Newton updates per step
+                                                         # and the map's change at newton_tol
+                                                         # 1e-10, 1e-9, 1e-8; one step's residuals
     python -m helix_cli.stability.numbers plain-gap N WBAR DBAR PERIODS  # the plain run's wall gap
                                                          # after each period (D_bar = 0.12)
 """
@@ -339,6 +342,39 @@ def fast_bench(n_nodes: int, omega_bar: float, repeat: int = 3) -> None:
           f"cost 2 maps ({2 * t_map / t_lin:.1f}x the linear tangent product)")
 
 
+def newton_floor(omega_bar: float, dbar: str | None, nodes: list[int]) -> None:
+    """spec.PERIOD_MAP_NEWTON_TOL: at fig7's point (wall distance dbar) and each N, after a
+    2-period transient, one period map at newton_tol 1e-10, 1e-9 and 1e-8: Newton updates and
+    factorizations per step, wall time, max |P - P(1e-10)|; then the scaled residual after each
+    Newton update of one step at 1e-10 (its round-off floor is where it stops falling)."""
+    from helix_cli.stability.spec import spec_period_map, time_scale
+
+    _single_blas()
+    for n in nodes:
+        spec = _fig7_point(n, dbar)
+        pm = spec_period_map(spec, omega_bar / time_scale(spec), newton_tol=1e-10)
+        pm.advance(2)
+        z, st, images = pm.state(), pm.stepper, {}
+        for tol in (1e-10, 1e-9, 1e-8):
+            st.numerics = dataclasses.replace(st.numerics, newton_tol=tol)
+            n0, f0, t0 = st.newton_iterations, st.factorizations, time.perf_counter()
+            images[tol] = pm(z)
+            steps = pm.steps_per_period
+            print(f"N = {n}, omega_bar = {omega_bar:g}, D_bar = {dbar}, newton_tol {tol:g}: "
+                  f"{(st.newton_iterations - n0) / steps:.2f} Newton updates and "
+                  f"{(st.factorizations - f0) / steps:.2f} factorizations per step, "
+                  f"{time.perf_counter() - t0:.2f} s per map, max |P - P(1e-10)| = "
+                  f"{np.max(np.abs(images[tol] - images[1e-10])):.1e}", flush=True)
+        residuals = []
+        scaled = st.scaled_residual
+        st.scaled_residual = lambda g: residuals.append(scaled(g)) or residuals[-1]
+        st.numerics = dataclasses.replace(st.numerics, newton_tol=1e-10)
+        pm.load(z)
+        st.step(0.0, pm.dt)
+        print("  scaled residual after each update of one step at 1e-10: "
+              + ", ".join(f"{r:.1e}" for r in residuals))
+
+
 ARNOLDI = {"k": 4, "ncv": 16, "arnoldi_tol": 1e-6}   # the fast defaults of the numbers below
 
 
@@ -435,6 +471,8 @@ if __name__ == "__main__":
         factor = next((int(a[2:]) for a in extra if re.fullmatch(r"dt\d+", a)), 1)
         fast_helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
                    sys.argv[5] if len(sys.argv) > 5 else None, "spin" in extra, factor)
+    elif sys.argv[1:2] == ["newton-floor"] and len(sys.argv) >= 5:
+        newton_floor(float(sys.argv[2]), sys.argv[3], [int(a) for a in sys.argv[4:]])
     elif sys.argv[1:2] == ["plain-gap"] and len(sys.argv) == 6:
         plain_gap(int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
     elif sys.argv[1:2] == ["direct"]:

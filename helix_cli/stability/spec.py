@@ -5,7 +5,8 @@ stepper exactly as helix_cli.driver builds them for a run at constant omega.
 omega = 0 equilibrium under weight minus buoyancy as the initial state, the RotatingClamp at the
 constant rate omega, the dynamic loads of driver.build_loads (drag of numerics.hydrodynamics,
 the spin drag when numerics.rotational_drag) and the ImplicitEuler stepper with the spec's
-numerics (newton_tol tightened to `newton_tol` for clean finite differences; floquet.py).
+numerics (newton_tol at most PERIOD_MAP_NEWTON_TOL, the spec's default 1e-8: tight enough that
+P's noise is the round-off of the steps, not their tolerance; see that constant).
 Time step: numerics.dt if set (rounded so that a period is a whole number of steps), else the
 `dt: auto` rule of the driver (T/100 when the period is the shorter time scale).
 
@@ -46,7 +47,22 @@ def steps_per_period(spec: SimulationSpec, omega: float, n_nodes: int) -> int:
     return max(1, math.ceil(period / dt - 1e-9))
 
 
-def spec_period_map(spec: SimulationSpec, omega: float, newton_tol: float = 1e-10,
+PERIOD_MAP_NEWTON_TOL = 1e-8
+"""Newton tolerance (scaled residual, EI/l^2 and EI/l) of the period maps' steps. The scaled
+residual of a step cannot go below its round-off floor, about 4e-10, 6e-10 and 1.2e-9 at N = 100,
+150 and 200 (fig7's helix at D_bar = 0.273, omega_bar = 364): a tolerance at or under the floor
+(1e-10 before session 10) spends two more Newton updates and one more factorization per step
+fighting round-off (4.1 updates and 2.0 factorizations per step against 2.1 and 1.0 at N = 100;
+the map takes 1.5-1.6x as long) and returns a map that differs from that at 1e-8 by only
+2.4-3.1e-12 (max norm, scaled state): the last quadratic update, from ~2e-5, lands on the floor
+either way. The tangent products pin the base step's residual (tangent.py), so its
+size does not enter J d at all; the finite-difference products see P's noise, ~3e-12, which
+eps = 1e-6 (floquet.DEFAULT_EPS) dominates by far. Measured by
+`python -m helix_cli.stability.numbers newton-floor` (docs/analysis.md)."""
+
+
+def spec_period_map(spec: SimulationSpec, omega: float,
+                    newton_tol: float = PERIOD_MAP_NEWTON_TOL,
                     periods: int = 1, fast: bool = True, steps_factor: int = 1) -> PeriodMap:
     """PeriodMap of the spec's rod at the constant clamp rate omega [rad/s] (module doc);
     fast: a tangent.TangentPeriodMap (cheap products; not for the rss drag), else the plain
