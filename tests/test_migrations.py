@@ -25,8 +25,8 @@ from conftest import REPO_ROOT, TESTS_DIR
 from helix_cli.cli import app
 from helix_cli.store.engine import make_engine, sqlite_path
 from helix_cli.store.errors import DatabaseTooNew, DriverMissing, NotAHelixDatabase
-from helix_cli.store.migrations import (VERSION_TABLE, alembic_config, head_revision,
-                                        schema_state)
+from helix_cli.store.migrations import (VERSION_TABLE, alembic_config, code_head,
+                                        head_revision, schema_state)
 from helix_cli.store.models import SCHEMA_VERSION, Base
 from helix_cli.store.repository import Repository
 
@@ -54,6 +54,20 @@ def schema_diff(conn) -> list:
 
 def test_head_is_the_models_schema_version():
     assert head_revision() == f"{SCHEMA_VERSION:04d}", (head_revision(), SCHEMA_VERSION)
+    assert code_head() == head_revision(), (code_head(), head_revision())
+
+
+def test_a_database_at_head_is_opened_without_importing_alembic(tmp_path):
+    """The fast path of upgrade: opening a database already at the head revision reads its
+    state and returns, without importing Alembic (a fresh process; ~0.2 s per command)."""
+    db = tmp_path / "h.sqlite"
+    make_engine(str(db)).dispose()
+    code = ("import sys; from helix_cli.store.engine import make_engine; "
+            f"make_engine({str(db)!r}).dispose(); "
+            "print(sorted(m for m in sys.modules if m == 'alembic' or m.startswith('alembic.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)), check=True).stdout
+    assert out.strip() == "[]", f"alembic modules imported opening a database at head: {out}"
 
 
 def test_fresh_database_is_the_models_schema(db_url):

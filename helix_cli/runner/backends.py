@@ -142,12 +142,22 @@ def start_manager() -> SyncManager:
 
 
 def stop_manager(manager: SyncManager) -> None:
+    """End the pool's Manager process: SIGTERM (SIGKILL after 5 s), then its own finalizer,
+    which finds it gone. Called once the workers are ended (or never started), when the
+    Manager's state (the event queue the coordinator has drained, the grant cells) is of no
+    more use; its orderly shutdown, a spawned interpreter's teardown, took ~0.3 s of every
+    `helix run --workers N` (session 10)."""
+    proc = getattr(manager, "_process", None)
+    if proc is not None and proc.is_alive():
+        proc.terminate()
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(timeout=5)
     try:
         manager.shutdown()
-    except Exception:  # noqa: BLE001 - a dead Manager has nothing to shut down
-        proc = getattr(manager, "_process", None)
-        if proc is not None and proc.is_alive():
-            proc.kill()
+    except Exception:  # noqa: BLE001 - a Manager that never started has nothing to shut down
+        pass
 
 
 class PoolBackend(Backend):

@@ -9,7 +9,9 @@ revision table) are stamped at 0001 / 0002 and upgraded.
 
 Python API (no alembic.ini; the Config is built in code):
     upgrade(engine, url=None, create=True) -> (from_version, to_version) | None
-    schema_state(connection) -> SchemaState;  head_revision() -> '0003'
+    schema_state(connection) -> SchemaState;  head_revision() -> '0006' (Alembic's scripts);
+    code_head() -> the same from models.SCHEMA_VERSION (a database at it is opened without
+    importing Alembic)
     alembic_config(url=None, connection=None) -> alembic.config.Config
         for alembic.command.* (upgrade, downgrade, stamp, history, revision --autogenerate)
 and from the shell: `python -m helix_cli.store.migrations [--db URL] current|history|upgrade
@@ -94,6 +96,27 @@ def schema_state(conn: Connection) -> SchemaState:
     return SchemaState(revision, legacy, not (tables & set(HELIX_TABLES)), tables)
 
 
+def code_head() -> str:
+    """The head revision this code writes, from models.SCHEMA_VERSION ('0006' for 6) without
+    reading the scripts (tests/test_migrations.py checks it equals `head_revision()`)."""
+    from helix_cli.store.models import SCHEMA_VERSION
+    return f"{SCHEMA_VERSION:04d}"
+
+
+def at_code_head(state: SchemaState) -> bool:
+    """Whether the database is at this code's head revision with a schema_version that is no
+    newer: nothing to do, decided without importing Alembic (~0.2 s of every command that opens
+    a database; a fresh database, an older or a newer one take upgrade's full path)."""
+    if state.revision != code_head():
+        return False
+    if state.legacy_version is None:
+        return True
+    try:
+        return int(state.legacy_version) <= int(code_head())
+    except ValueError:
+        return False
+
+
 def start_revision(state: SchemaState, url: str) -> str | None:
     """The revision the database is at (None = fresh), after checking it is not newer
     than the code. Raises DatabaseTooNew or NotAHelixDatabase."""
@@ -160,11 +183,13 @@ def upgrade(engine: Engine, url: str | None = None, create: bool = True
     existing database is logged (logger helix_cli.store.migrations, level WARNING, which
     reaches stderr when logging is not configured). Raises DatabaseTooNew /
     NotAHelixDatabase (nothing written)."""
-    from alembic import command
     url = url or engine.url.render_as_string(hide_password=True)
-    head = head_revision()
     with engine.connect() as conn:                      # fast path, no lock
         state = schema_state(conn)
+    if at_code_head(state):
+        return None
+    from alembic import command
+    head = head_revision()
     start = start_revision(state, url)
     if start == head and state.revision == head:
         return None
