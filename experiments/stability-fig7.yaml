@@ -9,8 +9,8 @@
 #   helix run experiments/stability-fig7.yaml --workers 2
 #   helix report --figure 7 --method both        (fig7's tau-fit and these overlaid)
 #   helix report --figure stability              (sigma_bar(omega_bar) and the unstable mode)
-# Cost at N = 100 with the period-map Floquet of today: ~100 period maps per omega, 6-10 omegas
-# per point; run it once the fast analysis (stabfast) is on main.
+# Cost (N = 100, 2 cores, session 10): 65-84 s for the 10 points, 4-8 omegas per point
+# (`python benchmarks/stability_speed.py --fig7`; docs/performance.md).
 name: stability-fig7
 description: omega_b vs D_bar by the stability of the periodic orbit (Fig. 7, issue 12).
 rod:
