@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,3 +100,40 @@ def test_twirling_whirling_threshold_fast_path():
     assert abs(g_c / g_ref - 1.0) < 0.01, f"Gamma_c (N = 20, fast) {g_c:.4f} vs continuum {g_ref:.4f}"
     assert abs(g_c - GAMMA_C_WPG) < 0.1, f"Gamma_c (fast) {g_c:.4f} vs WPG {GAMMA_C_WPG}"
     assert all(p.multipliers.products > 0 for p in search.points)
+
+
+def test_period_map_newton_tolerance_is_above_the_round_off_floor():
+    """spec.PERIOD_MAP_NEWTON_TOL, the period maps' Newton tolerance, is chosen above the
+    round-off floor of the steps' scaled residual: against 1e-10 (at or below that floor;
+    sessions 1-9) the map takes fewer Newton updates per step and is the same to 1e-9 in the
+    scaled state (the tightest orbit tolerance, for a target of 1e-4, is 1e-6), and a tangent
+    product the same to the products' own 2e-5 (test above). fig7's helix at D_bar = 0.273,
+    N = 40, omega_bar = 390, one recorded map from the omega = 0 equilibrium (measured: 2.32
+    against 2.49 updates per step, maps 2e-13 apart; at N = 100, 2.1 against 4.1 and 2.4e-12:
+    `python -m helix_cli.stability.numbers newton-floor 364 0.273 100`)."""
+    from helix_cli.config.resolve import resolve_file
+    from helix_cli.stability.spec import PERIOD_MAP_NEWTON_TOL, point_spec, spec_period_map
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "fig7.yaml"
+    point = next(p for p in resolve_file(path).points if p.wall_distance_ratio is not None
+                 and abs(p.wall_distance_ratio - 0.273) < 1e-9)
+    spec = point_spec(point)
+    spec = dataclasses.replace(spec, numerics=dataclasses.replace(spec.numerics, n_nodes=40))
+    omega = 390.0 / time_scale(spec)
+    images, products, updates = {}, {}, {}
+    for tol in (PERIOD_MAP_NEWTON_TOL, 1e-10):
+        pm = spec_period_map(spec, omega, newton_tol=tol)
+        assert pm.stepper.numerics.newton_tol == tol
+        z = pm.state()
+        images[tol] = pm(z, record=True)
+        updates[tol] = pm.stepper.newton_iterations / pm.steps_per_period
+        products[tol] = pm.jvp(np.random.default_rng(5).standard_normal(z.size))
+    assert updates[PERIOD_MAP_NEWTON_TOL] < updates[1e-10], (
+        f"Newton updates per step: {updates[PERIOD_MAP_NEWTON_TOL]:.2f} at "
+        f"{PERIOD_MAP_NEWTON_TOL:g}, {updates[1e-10]:.2f} at 1e-10")
+    gap = float(np.max(np.abs(images[PERIOD_MAP_NEWTON_TOL] - images[1e-10])))
+    assert gap < 1e-9, f"max |P(newton_tol {PERIOD_MAP_NEWTON_TOL:g}) - P(1e-10)| = {gap:.2e}"
+    ref = products[1e-10]
+    err = float(np.linalg.norm(products[PERIOD_MAP_NEWTON_TOL] - ref) / np.linalg.norm(ref))
+    assert err < 2e-5, (f"|J d (newton_tol {PERIOD_MAP_NEWTON_TOL:g}) - J d (1e-10)| / |J d| = "
+                        f"{err:.2e}")
