@@ -295,7 +295,8 @@ def figure_7(data: ReportData, experiments: list[str], out_dir: Path, reference=
             axis.set_minor_formatter(NullFormatter())
     ax_f.set(xlabel=r"$\bar D = D/l$", ylabel=r"$\Delta\bar F_M$ [%]",
              title=r"(b) shift in maximum propulsive force")
-    ax_f.legend(loc="lower left", fontsize=8)
+    if ax_f.get_legend_handles_labels()[1]:     # no F_M shifts (e.g. stability alone): no legend
+        ax_f.legend(loc="lower left", fontsize=8)
     _finish(fig, res, out_dir, "fig7", res.table)
     return res
 
