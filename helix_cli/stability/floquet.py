@@ -9,8 +9,8 @@ i.e. the perturbation has RMS size eps per component in the scaled units of the 
 eps = sqrt(eta) with eta the relative accuracy of one evaluation of P (the round-off of the
 steps' Newton residual, ~3e-12 at N = 100: spec.PERIOD_MAP_NEWTON_TOL), which balances the
 O(eps) truncation against the O(eta / eps) noise: eps = 1e-6 by default. `central=True` uses
-central differences (O(eps^2) truncation, two evaluations per product). tests/test_stability_twirl.py checks that eps = 1e-5
-and 1e-7 give the same leading multiplier.
+central differences (O(eps^2) truncation, two evaluations per product).
+tests/test_stability_twirl.py checks that eps = 1e-5 and 1e-7 give the same leading multiplier.
 
 With a tangent.TangentPeriodMap (spec_period_map's default) the products are instead the map's
 `jvp` (perturbed trajectories replaying the recorded base steps: tangent.py; eps = 1e-7 by
