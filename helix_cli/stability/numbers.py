@@ -458,33 +458,43 @@ def plain_gap(n_nodes: int, omega_bar: float, dbar: str, periods: int) -> None:
           + ", ".join(f"{gaps[i - 1]:.2f}" for i in mins))
 
 
+def _arg(text: str, kind: type):
+    """A command-line value as int or float; anything else: one message and exit 2."""
+    try:
+        return kind(text)
+    except ValueError:
+        print(f"error: {text!r} is not {'an integer' if kind is int else 'a number'} "
+              f"(usage below)\n{__doc__}", file=sys.stderr)
+        sys.exit(2)
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["fast-check"] and len(sys.argv) == 4:
-        fast_check(int(sys.argv[2]), float(sys.argv[3]))
+        fast_check(_arg(sys.argv[2], int), _arg(sys.argv[3], float))
     elif sys.argv[1:2] == ["fast-bench"] and len(sys.argv) == 4:
-        fast_bench(int(sys.argv[2]), float(sys.argv[3]))
+        fast_bench(_arg(sys.argv[2], int), _arg(sys.argv[3], float))
     elif sys.argv[1:2] == ["fast-point"] and len(sys.argv) in (4, 5, 6):
-        fast_point(int(sys.argv[2]), float(sys.argv[3]),
+        fast_point(_arg(sys.argv[2], int), _arg(sys.argv[3], float),
                    sys.argv[4] if len(sys.argv) > 4 else None, sys.argv[5:6] == ["fd"])
     elif sys.argv[1:2] == ["fast-helix"] and 5 <= len(sys.argv) <= 8:
         extra = sys.argv[6:]
         factor = next((int(a[2:]) for a in extra if re.fullmatch(r"dt\d+", a)), 1)
-        fast_helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
+        fast_helix(_arg(sys.argv[2], int), _arg(sys.argv[3], float), _arg(sys.argv[4], float),
                    sys.argv[5] if len(sys.argv) > 5 else None, "spin" in extra, factor)
     elif sys.argv[1:2] == ["newton-floor"] and len(sys.argv) >= 5:
-        newton_floor(float(sys.argv[2]), sys.argv[3], [int(a) for a in sys.argv[4:]])
+        newton_floor(_arg(sys.argv[2], float), sys.argv[3], [_arg(a, int) for a in sys.argv[4:]])
     elif sys.argv[1:2] == ["plain-gap"] and len(sys.argv) == 6:
-        plain_gap(int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
+        plain_gap(_arg(sys.argv[2], int), _arg(sys.argv[3], float), sys.argv[4], _arg(sys.argv[5], int))
     elif sys.argv[1:2] == ["direct"]:
         direct(sys.argv[2:])
     elif sys.argv[1:2] == ["floquet"] and len(sys.argv) == 6:
-        floquet(int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]))
+        floquet(_arg(sys.argv[2], int), _arg(sys.argv[3], float), _arg(sys.argv[4], int), _arg(sys.argv[5], float))
     elif sys.argv[1:2] == ["twirl"]:
         twirl()
     elif sys.argv[1:2] == ["helix"] and len(sys.argv) == 5:
-        helix(int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
+        helix(_arg(sys.argv[2], int), _arg(sys.argv[3], float), _arg(sys.argv[4], float))
     elif sys.argv[1:2] == ["point"] and len(sys.argv) == 4:
-        point(int(sys.argv[2]), float(sys.argv[3]))
+        point(_arg(sys.argv[2], int), _arg(sys.argv[3], float))
     else:
         print(__doc__)
         sys.exit(2)
