@@ -115,6 +115,11 @@ def abort_process_pool(ex: cf.ProcessPoolExecutor) -> None:
     SIGKILL those still alive after 5 s."""
     procs = list((getattr(ex, "_processes", None) or {}).values())
     ex.shutdown(wait=False, cancel_futures=True)
+    end_processes(procs)
+
+
+def end_processes(procs) -> None:
+    """SIGTERM each live process, then wait for each (SIGKILL those alive after 5 s)."""
     for proc in procs:
         if proc.is_alive():
             proc.terminate()
@@ -122,6 +127,7 @@ def abort_process_pool(ex: cf.ProcessPoolExecutor) -> None:
         proc.join(timeout=5)
         if proc.is_alive():
             proc.kill()
+            proc.join(timeout=5)
 
 
 def start_pool(workers: int, preload: tuple[str, ...] = ()) -> cf.ProcessPoolExecutor:
@@ -148,12 +154,8 @@ def stop_manager(manager: SyncManager) -> None:
     more use; its orderly shutdown, a spawned interpreter's teardown, took ~0.3 s of every
     `helix run --workers N` (session 10)."""
     proc = getattr(manager, "_process", None)
-    if proc is not None and proc.is_alive():
-        proc.terminate()
-        proc.join(timeout=5)
-        if proc.is_alive():
-            proc.kill()
-            proc.join(timeout=5)
+    if proc is not None:
+        end_processes([proc])
     try:
         manager.shutdown()
     except Exception:  # noqa: BLE001 - a Manager that never started has nothing to shut down
